@@ -1,0 +1,39 @@
+# L3 on ROS 2 Jazzy. `make demo` runs the main job, `make test` the whole suite.
+# Both bootstrap idempotently: .venv (pinned wheels, requirements.txt) -> colcon build -> run.
+# A sourced ROS 2 Jazzy (ROS_DISTRO=jazzy) is used instead of the wheels when present.
+SHELL := /bin/bash
+.SHELLFLAGS := -eo pipefail -c
+ENV := source tools/env.sh
+SOURCES := $(shell find src -type f -not -path '*/__pycache__/*' -not -name '*.pyc' 2>/dev/null)
+COLCON := colcon build --base-paths src --symlink-install --event-handlers console_direct-
+
+.PHONY: all build demo test lint format bench clean distclean
+
+all: build
+
+.venv/.installed: requirements.txt tools/bootstrap.sh tools/fix_wheel_prefix.py
+	tools/bootstrap.sh
+
+install/.built: .venv/.installed $(SOURCES)
+	$(ENV) && $(COLCON)
+	touch $@
+
+build: install/.built
+
+demo: build
+	$(ENV) && l3 demo
+
+test: build
+	$(ENV) && tools/run_tests.sh
+
+lint: .venv/.installed
+	$(ENV) && ruff check src tests tools && ruff format --check src tests tools
+
+format: .venv/.installed
+	$(ENV) && ruff format src tests tools && ruff check --fix src tests tools
+
+clean:
+	rm -rf build install log
+
+distclean: clean
+	rm -rf .venv .cache

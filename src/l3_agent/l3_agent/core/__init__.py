@@ -1,0 +1,1 @@
+"""Pure learning cores of the L3 agent (numpy + numba, no rclpy)."""

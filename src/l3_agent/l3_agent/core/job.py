@@ -1,0 +1,176 @@
+"""A learning job: one stage of L3 (source learning, or target learning with a heuristic).
+
+``LearningJob.from_dict`` parses the job section of an experiment YAML (see
+``l3_bringup/config/mountain_car.yaml``); ``execute`` runs it against an environment and,
+for CB-HARL, a case retriever. The agent node and the in-process runner both call
+``execute``; they differ only in what they pass as environment, retriever and case sink.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from l3_agent.core.heuristics import HAND_CODED_RULES, CaseHeuristic, Retriever, StateRuleHeuristic
+from l3_agent.core.runner import EpisodeBatch, LearningCurves, run_learning
+from l3_agent.core.schedule import HeuristicSchedule
+from l3_agent.core.td import TDAgent, TDSettings
+from l3_agent.core.tile_coding import TileCoderSpec
+
+HEURISTIC_TYPES = ("none", "hand_coded", "cases")
+
+
+def _build(cls, data: dict | None, where: str, rename: dict[str, str] | None = None):
+    data = dict(data or {})
+    for old, new in (rename or {}).items():
+        if old in data:
+            data[new] = data.pop(old)
+    known = {f.name for f in fields(cls)}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise ValueError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+    for key in ("tile_widths", "input_order"):
+        if isinstance(data.get(key), list):
+            data[key] = tuple(data[key])
+    return cls(**data)
+
+
+@dataclass(frozen=True)
+class HeuristicSpec:
+    type: str = "none"  # none | hand_coded | cases
+    rules: str = ""  # hand_coded: name in HAND_CODED_RULES
+    kind: str = ""  # advantage | constant; "" = advantage for cases, constant for rules
+    case_base: str = ""  # cases: case-base name
+    similarity: str = "manhattan"
+    threshold: float = 0.10
+    projections: tuple[tuple[int, ...], ...] | None = None  # Eq. 11 read-outs of a target state
+    action_projection: tuple[int, ...] | None = None  # projection each target action acts on
+    mapping: tuple[int, ...] | None = None  # target->source; None = ask the mapper
+
+    def __post_init__(self) -> None:
+        if self.type not in HEURISTIC_TYPES:
+            raise ValueError(f"unknown heuristic type {self.type!r}; expected one of {HEURISTIC_TYPES}")
+        if self.type == "hand_coded" and self.rules not in HAND_CODED_RULES:
+            raise ValueError(f"unknown hand-coded rules {self.rules!r}; known: {sorted(HAND_CODED_RULES)}")
+
+    @property
+    def resolved_kind(self) -> str:
+        return self.kind or ("constant" if self.type == "hand_coded" else "advantage")
+
+
+@dataclass(frozen=True)
+class CaseBuildSpec:
+    """After learning: sample states, evaluate Q of one trial, build a case base."""
+
+    name: str = ""
+    construction: str = "argmax"
+    num_cases: int = 500
+    best_q_variant: str = "paper"
+    trial: int = -1  # which trial's weights (-1 = last, as the authors' loop over runs)
+    seed: int = 0
+    samples: int = 0  # states to sample and evaluate (the construction's need; see l3_casebase)
+
+
+@dataclass(frozen=True)
+class LearningJob:
+    domain: str
+    trials: int
+    episodes: int
+    seed: int
+    learner: TDSettings
+    tile_coding: TileCoderSpec
+    domain_options: dict = field(default_factory=dict)
+    heuristic: HeuristicSpec = HeuristicSpec()
+    schedule: HeuristicSchedule = HeuristicSchedule()
+    build_cases: tuple[CaseBuildSpec, ...] = ()
+    label: str = ""
+
+    @classmethod
+    def from_dict(cls, data: dict) -> LearningJob:
+        data = dict(data)
+        try:
+            tiles = dict(data.pop("tile_coding"))
+            learner = data.pop("learner")
+            domain, trials, episodes = data.pop("domain"), int(data.pop("trials")), int(data.pop("episodes"))
+        except KeyError as exc:
+            raise ValueError(f"learning job is missing {exc}") from None
+        heuristic = dict(data.pop("heuristic", None) or {})
+        for key in ("projections",):
+            if heuristic.get(key) is not None:
+                heuristic[key] = tuple(tuple(int(v) for v in row) for row in heuristic[key])
+        for key in ("action_projection", "mapping"):
+            if heuristic.get(key) is not None:
+                heuristic[key] = tuple(int(v) for v in heuristic[key])
+        build = data.pop("build_cases", None) or []
+        if isinstance(build, dict):
+            build = [build]
+        job = cls(
+            domain=domain, trials=trials, episodes=episodes, seed=int(data.pop("seed", 0)),
+            learner=_build(TDSettings, learner, "learner", {"lambda": "lam"}),
+            tile_coding=_build(TileCoderSpec, tiles, "tile_coding"),
+            domain_options=dict(data.pop("domain_options", None) or {}),
+            heuristic=_build(HeuristicSpec, heuristic, "heuristic"),
+            schedule=_build(HeuristicSchedule, data.pop("schedule", None), "schedule"),
+            build_cases=tuple(_build(CaseBuildSpec, b, "build_cases") for b in build),
+            label=str(data.pop("label", "")),
+        )
+        if data:
+            raise ValueError(f"learning job: unknown key(s) {sorted(data)}")
+        if job.trials < 1 or job.episodes < 1:
+            raise ValueError("trials and episodes must be >= 1")
+        return job
+
+
+@dataclass
+class JobResult:
+    curves: LearningCurves
+    agent: TDAgent
+    # per build_cases entry: (spec, sampled states, Q(s, .) of the chosen trial)
+    case_samples: list[tuple[CaseBuildSpec, np.ndarray, np.ndarray]] = field(default_factory=list)
+
+
+def sample_states(low: np.ndarray, high: np.ndarray, count: int, seed: int) -> np.ndarray:
+    """``count`` states uniform over the box [low, high] (the authors' case sampling)."""
+    rng = np.random.default_rng(seed)
+    return rng.uniform(np.asarray(low), np.asarray(high), (count, len(low)))
+
+
+def make_heuristic(job: LearningJob, retriever: Retriever | None, mapping: np.ndarray | None):
+    spec = job.heuristic
+    if spec.type == "none":
+        return None
+    if spec.type == "hand_coded":
+        return StateRuleHeuristic(HAND_CODED_RULES[spec.rules](), job.tile_coding.num_actions, spec.resolved_kind)
+    if retriever is None or mapping is None:
+        raise ValueError("a cases heuristic needs a case retriever and an action mapping")
+    return CaseHeuristic(retriever, np.asarray(mapping), None if spec.action_projection is None
+                         else np.asarray(spec.action_projection), spec.resolved_kind)
+
+
+def execute(
+    job: LearningJob,
+    env,
+    *,
+    retriever: Retriever | None = None,
+    mapping: np.ndarray | None = None,
+    on_episodes: Callable[[EpisodeBatch], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> JobResult:
+    """Run ``job`` on ``env`` (N = job.trials lockstep instances of job.domain).
+
+    For each ``job.build_cases`` entry, also returns ``entry.samples`` states sampled uniformly
+    over the env's bounds with Q(s, .) of the chosen trial, for the case-base build.
+    """
+    agent = TDAgent(job.tile_coding, job.learner, job.trials, job.seed)
+    heuristic = make_heuristic(job, retriever, mapping)
+    curves = run_learning(env, agent, job.episodes, heuristic, job.schedule, on_episodes, should_stop)
+    result = JobResult(curves, agent)
+    for build in job.build_cases:
+        if build.samples < 1:
+            raise ValueError(f"build_cases {build.name!r}: samples must be >= 1")
+        states = sample_states(env.state_low, env.state_high, build.samples, build.seed)
+        trial = build.trial if build.trial >= 0 else job.trials + build.trial
+        result.case_samples.append((build, states, agent.q_values(states, trial)))
+    return result

@@ -1,0 +1,123 @@
+"""The lockstep learning loop shared by the in-process batch runner and the agent node.
+
+``run_learning`` needs only an environment (``reset()``/``step(actions)`` as in
+``l3_sim.core.domain``) and optionally a heuristic source; the node passes service clients, a
+batch run passes the cores themselves, so both produce identical episodes for one seed.
+Trials reset on their own; a trial that has finished its episodes is held (action -1).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+from l3_agent.core.heuristics import HeuristicSource
+from l3_agent.core.schedule import HeuristicSchedule, ScheduleState
+from l3_agent.core.td import TDAgent
+
+
+class Environment(Protocol):
+    def reset(self, seed: int | None = None): ...
+
+    def step(self, actions: np.ndarray): ...
+
+
+@dataclass
+class LearningCurves:
+    """Per trial and episode: return, steps, xi in force, share of heuristic overrides."""
+
+    returns: np.ndarray  # (N, E)
+    steps: np.ndarray  # (N, E)
+    xi: np.ndarray  # (N, E)
+    heuristic_fraction: np.ndarray  # (N, E)
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k).tolist() for k in ("returns", "steps", "xi", "heuristic_fraction")}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> LearningCurves:
+        return cls(**{k: np.asarray(data[k]) for k in ("returns", "steps", "xi", "heuristic_fraction")})
+
+
+@dataclass(frozen=True)
+class EpisodeBatch:
+    """Episodes that ended in one tick (for progress and the episode_stats topic)."""
+
+    trials: np.ndarray
+    episodes: np.ndarray
+    returns: np.ndarray
+    steps: np.ndarray
+    xi: np.ndarray
+    heuristic_fraction: np.ndarray
+
+
+def run_learning(
+    env: Environment,
+    agent: TDAgent,
+    episodes: int,
+    heuristic: HeuristicSource | None = None,
+    schedule: HeuristicSchedule = HeuristicSchedule(),
+    on_episodes: Callable[[EpisodeBatch], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+) -> LearningCurves:
+    if episodes < 1:
+        raise ValueError("episodes must be >= 1")
+    n = agent.num_trials
+    sched = ScheduleState(schedule, n)
+    kind = heuristic.kind if heuristic is not None else "advantage"
+    curves = LearningCurves(np.zeros((n, episodes)), np.zeros((n, episodes), dtype=np.int64),
+                            np.zeros((n, episodes)), np.zeros((n, episodes)))
+
+    def mask_for(states: np.ndarray, rows: np.ndarray) -> np.ndarray | None:
+        if heuristic is None:
+            return None
+        out = np.zeros((n, agent.spec.num_actions), dtype=bool)
+        rows = rows & sched.enabled
+        if rows.any():
+            out[rows] = heuristic.mask(states[rows])
+        return out
+
+    states = np.asarray(env.reset().states)
+    everyone = np.ones(n, dtype=bool)
+    agent.overrides[:] = 0
+    agent.start(everyone, states, mask_for(states, everyone), kind, sched.xi, sched.eta)
+    episode = np.zeros(n, dtype=np.int64)
+    total = np.zeros(n)
+    length = np.zeros(n, dtype=np.int64)
+    while True:
+        active = episode < episodes
+        if not active.any() or (should_stop is not None and should_stop()):
+            break
+        result = env.step(np.where(active, agent.actions, -1))
+        final = np.asarray(result.final_states)
+        terminated = np.asarray(result.terminated, dtype=bool)
+        ended = active & (terminated | np.asarray(result.truncated, dtype=bool))
+        total += np.where(active, result.rewards, 0.0)
+        length += active
+        agent.step(active, result.rewards, terminated, final, mask_for(final, active & ~terminated),
+                   kind, sched.xi, sched.eta)
+        if not ended.any():
+            continue
+        rows = np.flatnonzero(ended)
+        cols = episode[rows]
+        frac = agent.overrides[rows] / np.maximum(length[rows], 1)
+        curves.returns[rows, cols] = total[rows]
+        curves.steps[rows, cols] = length[rows]
+        curves.xi[rows, cols] = sched.xi[rows]
+        curves.heuristic_fraction[rows, cols] = frac
+        if on_episodes is not None:
+            on_episodes(EpisodeBatch(rows, cols, total[rows].copy(), length[rows].copy(),
+                                     sched.xi[rows].copy(), frac))
+        sched.end_episodes(ended, total)
+        episode[rows] += 1
+        total[rows] = 0.0
+        length[rows] = 0
+        agent.overrides[rows] = 0
+        restart = ended & (episode < episodes)
+        if restart.any():
+            states = np.asarray(result.states)
+            agent.start(restart, states, mask_for(states, restart), kind, sched.xi, sched.eta)
+    return curves

@@ -1,0 +1,72 @@
+# Experiment 1 of the paper (Sec. 5.1): 2D mountain car -> 3D mountain car, full size.
+# Every place where the paper and the authors' code (Bianchi 2014) disagree is a named key;
+# the value here reproduces the paper's Tables 2-3 as the authors ran them, the comment gives
+# the other reading. README "Paper vs. code settings" lists them all.
+experiment: mountain_car
+seed: 0
+trials: 30
+
+source:                         # Stage 1: learn 2D mountain car with SARSA(lambda)
+  domain: mountain_car_2d
+  domain_options:
+    thrust: 0.001               # paper text 0.0007; all code 0.001
+    position_max: 0.6           # paper Eq. 9 clips at 0.5
+    start: fixed                # fixed (-0.5, 0) as Sutton's code | uniform | gym
+    max_steps: 10000
+  episodes: 200
+  learner: {algorithm: sarsa_lambda, alpha: 0.5, lambda: 0.9, gamma: 1.0, epsilon: 0.0}
+  tile_coding: {num_tilings: 10, memory_size: 10000, tile_widths: [0.2125, 0.0175], num_actions: 3}
+  case_trial: -1                # cases from the last trial's weights (the authors' loop)
+
+casebase:                       # Stage 1 output: how cases are built and retrieved
+  num_cases: 500
+  construction: argmax          # argmax | non_worst | best_q | argmin
+  best_q_variant: paper         # paper: N best of N*1000 | code: best of 500 per case
+  similarity: manhattan         # Eq. 11
+  threshold: 0.10               # paper: "a pre-defined threshold"; code: 0.10
+
+mapping:                        # Stage 2: Hebbian action mapping (Algorithm 4)
+  learning_rate: 0.9
+  bias: -0.01                   # paper 0.01 (then Table 1 is not reproduced)
+  iterations: 500000            # paper 100000
+  activation: code              # code: y=+1 iff sum > 0 | paper (Eq. 7): sum >= 0
+  parallel: 1000
+  source_consequences: [1]      # state indices whose change measures an action (x_dot)
+  target_consequences: [1, 3]   # x_dot, y_dot
+
+target:                         # Stage 3: learn 3D mountain car
+  domain: mountain_car_3d
+  domain_options:
+    thrust: 0.001
+    start: fixed                # (-0.5, -0.5, 0, 0) as mcar3D.cpp
+    max_steps: 5000             # learn3D.cpp MAX_STEPS
+    inelastic_walls: both
+  episodes: 1000                # paper 1000 (the code runs 1100)
+  learner: {algorithm: sarsa_lambda, alpha: 0.2, lambda: 0.95, gamma: 1.0, epsilon: 0.0,
+            initial_weight_noise: 0.0}   # paper: "randomly initiated"; code: 0
+  tile_coding: {num_tilings: 16, memory_size: 102400, num_actions: 5,
+                tile_widths: [0.2125, 0.0175, 0.2125, 0.0175],
+                input_order: [0, 2, 1, 3]}   # the code tiles (x, y, x_dot, y_dot)
+  projections: [[0, 1], [2, 3]]          # Eq. 11: (x, x_dot) and (y, y_dot)
+  action_projection: [-1, 0, 0, 1, 1]    # neutral none; west/east on x; south/north on y
+  schedule:
+    xi: 1.0
+    xi_decay: 0.999999          # code; the paper's "decay of 1e-4" as 0.9999
+    eta: 1.0
+    eta_decay: 1.0
+    cutoff_episode: null        # Fig. 7c
+    kill_switch_bad_episodes: 100   # code's BAD_H_TRESHOLD; null = the paper (none)
+    bad_return: -4990
+
+algorithms:                     # target learners; keys are the labels printed
+  SARSA(λ): {heuristic: {type: none}}
+  HA-SARSA(λ):
+    heuristic: {type: hand_coded, rules: mountain_car_3d_velocity, kind: constant}
+    schedule: {eta: 1.0}        # code: eta = 1; paper Eq. 13: +100
+  L3-SARSA(λ): {heuristic: {type: cases}}
+
+baseline: SARSA(λ)              # the no-transfer learner of jumpstart and transfer ratio
+metrics:
+  asymptote_window: 100
+  smoothing_window: 25
+  thresholds: [-4000, -3000, -2000, -1000, -400]

@@ -1,0 +1,123 @@
+"""Experiment settings: one YAML per experiment, resolved into the stage jobs.
+
+A file may name a ``base`` file (relative to itself) whose settings it overrides key by key
+(``demo.yaml`` is ``mountain_car.yaml`` made small). ``load_experiment`` returns the fully
+resolved settings; the run folder stores them as ``config.yaml``.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+from l3_agent.core.job import CaseBuildSpec, LearningJob
+from l3_casebase.core import required_samples
+
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
+
+
+def config_path(name: str) -> Path:
+    """A path as given, or the name of a packaged config (``demo``, ``mountain_car``)."""
+    path = Path(name)
+    if path.is_file():
+        return path
+    for candidate in (CONFIG_DIR / name, CONFIG_DIR / f"{name}.yaml", _share_config() / f"{name}.yaml"):
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"no experiment config {name!r} (looked in {CONFIG_DIR})")
+
+
+def _share_config() -> Path:
+    try:
+        from ament_index_python.packages import get_package_share_directory
+
+        return Path(get_package_share_directory("l3_bringup")) / "config"
+    except Exception:  # noqa: BLE001 - not installed as a ROS package
+        return CONFIG_DIR
+
+
+def deep_merge(base: dict, override: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in override.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def load_experiment(name: str, overrides: dict | None = None) -> dict:
+    path = config_path(name)
+    data = yaml.safe_load(path.read_text()) or {}
+    if "base" in data:
+        base = load_experiment(str(path.parent / data.pop("base")))
+        data = deep_merge(base, data)
+    return deep_merge(data, overrides or {})
+
+
+@dataclass(frozen=True)
+class Experiment:
+    settings: dict
+
+    @property
+    def name(self) -> str:
+        return str(self.settings.get("experiment", "experiment"))
+
+    @property
+    def baseline(self) -> str:
+        return self.settings["baseline"]
+
+    @property
+    def labels(self) -> list[str]:
+        return list(self.settings["algorithms"])
+
+    def _job_dict(self, stage: str, seed_offset: int) -> dict:
+        s = self.settings
+        job = {k: v for k, v in s[stage].items() if k not in ("case_trial", "projections", "action_projection")}
+        job.update(trials=s["trials"], seed=int(s["seed"]) + seed_offset)
+        return job
+
+    def source_job(self, constructions: list[str] | None = None) -> LearningJob:
+        s, cb = self.settings, self.settings["casebase"]
+        job = self._job_dict("source", 0)
+        wanted = constructions or [cb["construction"]]
+        job["build_cases"] = [
+            {"name": self.case_base_name(c), "construction": c, "num_cases": cb["num_cases"],
+             "best_q_variant": cb.get("best_q_variant", "paper"), "trial": s["source"].get("case_trial", -1),
+             "seed": int(s["seed"]) + 1000 + i,
+             "samples": required_samples(c, cb["num_cases"], cb.get("best_q_variant", "paper"))}
+            for i, c in enumerate(wanted)
+        ]
+        return LearningJob.from_dict(job)
+
+    def case_base_name(self, construction: str) -> str:
+        return f"{self.name}-{construction}"
+
+    def constructions(self) -> list[str]:
+        """Every construction some algorithm needs (the default first)."""
+        out = [self.settings["casebase"]["construction"]]
+        for algo in self.settings["algorithms"].values():
+            c = (algo or {}).get("case_base", {}).get("construction")
+            if c and c not in out:
+                out.append(c)
+        return out
+
+    def target_job(self, label: str) -> LearningJob:
+        s = self.settings
+        algo = copy.deepcopy(s["algorithms"][label] or {})
+        construction = algo.pop("case_base", {}).get("construction", s["casebase"]["construction"])
+        job = deep_merge(self._job_dict("target", 1), algo)
+        heuristic = job.setdefault("heuristic", {"type": "none"})
+        if heuristic.get("type") == "cases":
+            heuristic.setdefault("case_base", self.case_base_name(construction))
+            heuristic.setdefault("similarity", s["casebase"]["similarity"])
+            heuristic.setdefault("threshold", s["casebase"]["threshold"])
+            heuristic.setdefault("projections", s["target"].get("projections"))
+            heuristic.setdefault("action_projection", s["target"].get("action_projection"))
+        job["label"] = label
+        return LearningJob.from_dict(job)
+
+    def build_spec(self, construction: str) -> CaseBuildSpec:
+        return next(b for b in self.source_job(self.constructions()).build_cases if b.construction == construction)

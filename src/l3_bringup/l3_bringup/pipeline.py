@@ -1,0 +1,127 @@
+"""Run an experiment (the three L3 stages and the target learners) and write its run folder.
+
+The stages are executed by a backend: ``inprocess`` (cores called directly, parallel
+processes) or ``graph`` (the ROS 2 nodes as processes, see ``l3_bringup.graph``). Both
+return the same ``RunOutputs``; ``write_run`` turns them into the run folder::
+
+    runs/<time>-<experiment>/
+        config.yaml      resolved settings (every paper-vs-code choice included)
+        metrics.json     per algorithm: jumpstart, asymptotic_performance, total_reward,
+                         transfer_ratio, time_to_threshold; the mapping; stage timings
+        curves.npz       per-trial episode returns of every learner (and of the source)
+        casebase.sqlite  the case bases built in stage 1
+        report.md        the tables, beside the paper's numbers
+        plots/*.png      learning curves (Fig. 2 style) and |T| curves (Fig. 4 style)
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import time
+from dataclasses import dataclass, field
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+import yaml
+from l3_casebase.core import CaseStore
+
+from l3_bringup import plots
+from l3_bringup.experiment import Experiment
+from l3_bringup.metrics import PAPER_TABLE2, format_table2, transfer_metrics
+
+RUNS_DIR = Path("runs")
+
+
+@dataclass
+class RunOutputs:
+    source_returns: np.ndarray
+    case_bases: dict  # construction -> CaseBase (or None when only described)
+    mapping: dict[str, str]  # target action -> source action
+    target_returns: dict[str, np.ndarray]
+    timings: dict[str, float] = field(default_factory=dict)
+
+
+def new_run_dir(experiment: str, root: Path = RUNS_DIR) -> Path:
+    stamp = datetime.now(UTC).strftime("%Y%m%d-%H%M%S")
+    path = root / f"{stamp}-{experiment}"
+    k = 1
+    while path.exists():
+        path = root / f"{stamp}-{experiment}-{k}"
+        k += 1
+    path.mkdir(parents=True)
+    return path
+
+
+def git_commit() -> str:
+    try:
+        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
+                              cwd=Path(__file__).parent).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool = True) -> RunOutputs:
+    from l3_bringup import inprocess
+
+    s = exp.settings
+    timings = {}
+    t0 = time.perf_counter()
+    source = inprocess.run_source(exp.source_job(exp.constructions()), s["source"]["domain"], progress=progress)
+    timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    mapping = inprocess.run_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2,
+                                    s["source"].get("domain_options"), s["target"].get("domain_options"))
+    timings["mapping_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    jobs = [exp.target_job(label) for label in exp.labels]
+    curves = inprocess.run_targets(jobs, source.case_bases, mapping.target_to_source, workers=workers,
+                                   progress=progress)
+    timings["target_learning_s"] = time.perf_counter() - t0
+    return RunOutputs(source.curves.returns, source.case_bases, mapping.table(),
+                      {k: v.returns for k, v in curves.items()}, timings)
+
+
+def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: str) -> dict:
+    s = exp.settings
+    m = s.get("metrics", {})
+    metrics = transfer_metrics(outputs.target_returns, exp.baseline,
+                               asymptote_window=int(m.get("asymptote_window", 100)),
+                               smoothing_window=int(m.get("smoothing_window", 25)),
+                               thresholds=[float(t) for t in m.get("thresholds", [])])
+    doc = {
+        "experiment": exp.name,
+        "backend": backend,
+        "git_commit": git_commit(),
+        "algorithms": metrics,
+        **{label: entry for label, entry in metrics.items()},
+        "mapping": outputs.mapping,
+        "source": {"domain": s["source"]["domain"], "final_mean_return": float(outputs.source_returns[:, -1].mean())},
+        "timings_s": outputs.timings,
+    }
+    (run_dir / "config.yaml").write_text(yaml.safe_dump(s, sort_keys=False, allow_unicode=True))
+    (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
+    np.savez_compressed(run_dir / "curves.npz", source=outputs.source_returns,
+                        **{f"target/{k}": v for k, v in outputs.target_returns.items()})
+    store = CaseStore(run_dir / "casebase.sqlite")
+    for cb in outputs.case_bases.values():
+        if cb is not None:
+            store.save(cb, overwrite=True)
+    store.close()
+    window = int(m.get("smoothing_window", 25))
+    plots.learning_curves(outputs.target_returns, run_dir / "plots" / "learning_curves.png", window=window,
+                          title=f"{exp.name}: target learning ({backend})")
+    plots.learning_curves({"source": outputs.source_returns}, run_dir / "plots" / "source_curve.png",
+                          window=window, title=f"{s['source']['domain']}: source learning")
+    if len(outputs.target_returns) > 1:
+        reference = next((k for k in outputs.target_returns if k.startswith("L3")), exp.baseline)
+        plots.t_curves(outputs.target_returns, reference, run_dir / "plots" / "t_test.png")
+    table = format_table2(metrics, PAPER_TABLE2)
+    mapping_lines = "\n".join(f"| {t} | {src} |" for t, src in outputs.mapping.items())
+    (run_dir / "report.md").write_text(
+        f"# {exp.name} ({backend})\n\n```\n{table}\n```\n\n## Action mapping\n\n| target | source |\n|---|---|\n"
+        f"{mapping_lines}\n\n## Timings (s)\n\n"
+        + "\n".join(f"- {k}: {v:.2f}" for k, v in outputs.timings.items()) + "\n"
+    )
+    return doc

@@ -1,0 +1,56 @@
+"""PNG figures of a run (matplotlib, Agg): learning curves (Fig. 2 style) and |T| (Fig. 4)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from l3_bringup.metrics import t_test, trailing_mean  # noqa: E402
+
+
+def learning_curves(curves: dict[str, np.ndarray], path: Path, *, window: int = 25, title: str = "",
+                    error_bars: bool = True) -> Path:
+    """Mean return per episode, smoothed over ``window`` episodes, error bars every ``window``."""
+    fig, ax = plt.subplots(figsize=(8, 5))
+    for label, returns in curves.items():
+        mean = trailing_mean(returns.mean(axis=0), window)
+        x = np.arange(len(mean))
+        (line,) = ax.plot(x, mean, label=label, lw=1.4)
+        if error_bars and returns.shape[0] > 1:
+            marks = x[window - 1 :: window] if len(x) >= window else x[-1:]
+            std = returns.std(axis=0)
+            ax.errorbar(marks, mean[marks], yerr=std[marks], fmt="none", ecolor=line.get_color(), capsize=2, lw=0.8)
+    ax.set_xlabel("episode")
+    ax.set_ylabel(f"return (steps to goal, negative; {window}-episode mean)")
+    ax.set_title(title or "Learning curves")
+    ax.grid(alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def t_curves(curves: dict[str, np.ndarray], reference: str, path: Path, *, confidence: float = 0.99) -> Path:
+    """|T| per episode of ``reference`` against every other algorithm, with the critical line."""
+    others = [k for k in curves if k != reference]
+    fig, axes = plt.subplots(len(others), 1, figsize=(8, 2.6 * max(len(others), 1)), squeeze=False)
+    for ax, other in zip(axes[:, 0], others, strict=True):
+        t_abs, critical = t_test(curves[reference], curves[other], confidence)
+        ax.plot(t_abs, lw=0.8, label=f"|T| {reference} vs {other}")
+        ax.axhline(critical, ls="--", color="k", lw=0.8, label=f"{confidence:.0%} confidence")
+        ax.set_xlabel("episode")
+        ax.set_ylabel("|T|")
+        ax.legend(fontsize=8)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,22 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>l3_bringup</name>
+  <version>0.1.0</version>
+  <description>Composes the L3 nodes: experiments (in-process and through the graph), the l3 command line, reproduction commands, metrics and plots.</description>
+  <maintainer email="l3@example.com">L3 maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>l3_msgs</exec_depend>
+  <exec_depend>l3_common</exec_depend>
+  <exec_depend>l3_sim</exec_depend>
+  <exec_depend>l3_agent</exec_depend>
+  <exec_depend>l3_casebase</exec_depend>
+  <exec_depend>l3_mapper</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

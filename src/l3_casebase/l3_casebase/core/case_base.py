@@ -1,0 +1,63 @@
+"""A case base: cases (P, A, R) with scope (paper Sec. 4; Ros et al. 2009)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class CaseBase:
+    """Cases as columns: ``problems`` (M, d), ``actions`` (M,), ``expected_returns`` (M,).
+
+    ``scopes`` (M, d) holds per-attribute scope radii tau (Eq. 14); ``inf`` means unbounded.
+    """
+
+    name: str
+    source_domain: str
+    state_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    problems: np.ndarray
+    actions: np.ndarray
+    expected_returns: np.ndarray
+    scopes: np.ndarray | None = None
+    construction: str = "manual"
+    metadata: dict = field(default_factory=dict)
+    created: str = ""
+
+    def __post_init__(self) -> None:
+        self.problems = np.asarray(self.problems, dtype=np.float64).reshape(-1, len(self.state_names))
+        self.actions = np.asarray(self.actions, dtype=np.int64).reshape(-1)
+        self.expected_returns = np.asarray(self.expected_returns, dtype=np.float64).reshape(-1)
+        m = len(self.problems)
+        if len(self.actions) != m or len(self.expected_returns) != m:
+            raise ValueError("problems, actions and expected_returns need one row per case")
+        if m and (self.actions.min() < 0 or self.actions.max() >= len(self.action_names)):
+            raise ValueError(f"case actions must be indices into {list(self.action_names)}")
+        if not np.isfinite(self.problems).all() or not np.isfinite(self.expected_returns).all():
+            raise ValueError("case problems and expected returns must be finite")
+        if self.scopes is None:
+            self.scopes = np.full(self.problems.shape, np.inf)
+        else:
+            self.scopes = np.broadcast_to(np.asarray(self.scopes, dtype=np.float64), self.problems.shape).copy()
+            if (self.scopes <= 0).any():
+                raise ValueError("scope radii must be positive")
+
+    def __len__(self) -> int:
+        return len(self.problems)
+
+    @property
+    def dimension(self) -> int:
+        return len(self.state_names)
+
+    def extended(self, problems, actions, expected_returns, scopes=None) -> CaseBase:
+        """A copy with the given cases appended."""
+        new = CaseBase(self.name, self.source_domain, self.state_names, self.action_names,
+                       problems, actions, expected_returns, scopes)
+        return CaseBase(
+            self.name, self.source_domain, self.state_names, self.action_names,
+            np.vstack([self.problems, new.problems]), np.concatenate([self.actions, new.actions]),
+            np.concatenate([self.expected_returns, new.expected_returns]),
+            np.vstack([self.scopes, new.scopes]), self.construction, dict(self.metadata), self.created,
+        )

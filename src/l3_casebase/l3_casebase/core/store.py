@@ -1,0 +1,194 @@
+"""Case-base persistence: SQLite (several named case bases in one file) and CSV/JSON files.
+
+Writes are transactions: a failed save leaves the previous case base intact.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import sqlite3
+from datetime import UTC, datetime
+from pathlib import Path
+
+import numpy as np
+
+from l3_casebase.core.case_base import CaseBase
+
+_SCHEMA = """
+CREATE TABLE IF NOT EXISTS case_bases (
+    name TEXT PRIMARY KEY,
+    source_domain TEXT NOT NULL,
+    construction TEXT NOT NULL,
+    state_names TEXT NOT NULL,
+    action_names TEXT NOT NULL,
+    created TEXT NOT NULL,
+    metadata TEXT NOT NULL
+);
+CREATE TABLE IF NOT EXISTS cases (
+    case_base TEXT NOT NULL REFERENCES case_bases(name) ON DELETE CASCADE,
+    idx INTEGER NOT NULL,
+    problem TEXT NOT NULL,
+    action INTEGER NOT NULL,
+    expected_return REAL NOT NULL,
+    scope TEXT NOT NULL,
+    PRIMARY KEY (case_base, idx)
+);
+"""
+FILE_FORMATS = ("csv", "json")
+
+
+def _now() -> str:
+    return datetime.now(UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+
+
+def _scope_json(row: np.ndarray) -> str:
+    return json.dumps([None if not np.isfinite(v) else float(v) for v in row])
+
+
+def _scope_from(values: list) -> list[float]:
+    return [np.inf if v is None else float(v) for v in values]
+
+
+class CaseStore:
+    """Named case bases in one SQLite file (``:memory:`` for a throwaway store)."""
+
+    def __init__(self, path: str | Path):
+        self.path = str(path)
+        if self.path != ":memory:":
+            Path(self.path).parent.mkdir(parents=True, exist_ok=True)
+        self._db = sqlite3.connect(self.path, check_same_thread=False)
+        self._db.execute("PRAGMA foreign_keys = ON")
+        self._db.executescript(_SCHEMA)
+
+    def close(self) -> None:
+        self._db.close()
+
+    def names(self) -> list[str]:
+        return [r[0] for r in self._db.execute("SELECT name FROM case_bases ORDER BY name")]
+
+    def save(self, case_base: CaseBase, *, overwrite: bool = False) -> CaseBase:
+        created = case_base.created or _now()
+        with self._db:
+            exists = self._db.execute("SELECT 1 FROM case_bases WHERE name = ?", (case_base.name,)).fetchone()
+            if exists and not overwrite:
+                raise FileExistsError(f"case base {case_base.name!r} already exists in {self.path}")
+            self._db.execute("DELETE FROM case_bases WHERE name = ?", (case_base.name,))
+            self._db.execute(
+                "INSERT INTO case_bases VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (case_base.name, case_base.source_domain, case_base.construction,
+                 json.dumps(list(case_base.state_names)), json.dumps(list(case_base.action_names)),
+                 created, json.dumps(case_base.metadata)),
+            )
+            self._db.executemany(
+                "INSERT INTO cases VALUES (?, ?, ?, ?, ?, ?)",
+                [(case_base.name, i, json.dumps(case_base.problems[i].tolist()), int(case_base.actions[i]),
+                  float(case_base.expected_returns[i]), _scope_json(case_base.scopes[i]))
+                 for i in range(len(case_base))],
+            )
+        case_base.created = created
+        return case_base
+
+    def load(self, name: str) -> CaseBase:
+        head = self._db.execute(
+            "SELECT source_domain, construction, state_names, action_names, created, metadata "
+            "FROM case_bases WHERE name = ?", (name,)).fetchone()
+        if head is None:
+            raise KeyError(f"no case base {name!r} in {self.path}; stored: {self.names()}")
+        rows = self._db.execute(
+            "SELECT problem, action, expected_return, scope FROM cases WHERE case_base = ? ORDER BY idx",
+            (name,)).fetchall()
+        state_names = tuple(json.loads(head[2]))
+        d = len(state_names)
+        return CaseBase(
+            name=name, source_domain=head[0], construction=head[1], state_names=state_names,
+            action_names=tuple(json.loads(head[3])), created=head[4], metadata=json.loads(head[5]),
+            problems=np.array([json.loads(r[0]) for r in rows]).reshape(-1, d),
+            actions=np.array([r[1] for r in rows], dtype=np.int64),
+            expected_returns=np.array([r[2] for r in rows]),
+            scopes=np.array([_scope_from(json.loads(r[3])) for r in rows]).reshape(-1, d),
+        )
+
+    def delete(self, name: str) -> None:
+        with self._db:
+            self._db.execute("DELETE FROM case_bases WHERE name = ?", (name,))
+
+
+def _format(path: Path, file_format: str) -> str:
+    fmt = file_format or path.suffix.lstrip(".").lower()
+    if fmt not in FILE_FORMATS:
+        raise ValueError(f"unknown case file format {fmt!r} for {path}; expected one of {FILE_FORMATS}")
+    return fmt
+
+
+def export_file(case_base: CaseBase, path: str | Path, file_format: str = "", *, overwrite: bool = False) -> Path:
+    """Write ``case_base`` as CSV (one row per case) or JSON (description + cases)."""
+    path = Path(path)
+    fmt = _format(path, file_format)
+    if path.exists() and not overwrite:
+        raise FileExistsError(f"{path} exists; pass overwrite to replace it")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if fmt == "json":
+        doc = {
+            "name": case_base.name, "source_domain": case_base.source_domain,
+            "construction": case_base.construction, "state_names": list(case_base.state_names),
+            "action_names": list(case_base.action_names), "created": case_base.created,
+            "metadata": case_base.metadata,
+            "cases": [{"problem": case_base.problems[i].tolist(), "action": int(case_base.actions[i]),
+                       "action_name": case_base.action_names[case_base.actions[i]],
+                       "expected_return": float(case_base.expected_returns[i]),
+                       "scope": json.loads(_scope_json(case_base.scopes[i]))} for i in range(len(case_base))],
+        }
+        path.write_text(json.dumps(doc, indent=1))
+        return path
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow([*case_base.state_names, "action", "expected_return", *(f"scope_{n}" for n in case_base.state_names)])
+        for i in range(len(case_base)):
+            w.writerow([*map(repr, case_base.problems[i].tolist()), case_base.action_names[case_base.actions[i]],
+                        repr(float(case_base.expected_returns[i])), *map(repr, case_base.scopes[i].tolist())])
+    return path
+
+
+def import_file(path: str | Path, file_format: str = "", *, name: str = "", source_domain: str = "",
+                action_names: tuple[str, ...] = ()) -> CaseBase:
+    """Read a case base written by ``export_file`` (CSV needs ``action_names`` only if the
+    file names actions the caller wants in a given order)."""
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"case file {path} does not exist")
+    fmt = _format(path, file_format)
+    if fmt == "json":
+        try:
+            doc = json.loads(path.read_text())
+            cases = doc["cases"]
+            return CaseBase(
+                name=name or doc["name"], source_domain=source_domain or doc["source_domain"],
+                state_names=tuple(doc["state_names"]), action_names=tuple(doc["action_names"]),
+                problems=[c["problem"] for c in cases], actions=[c["action"] for c in cases],
+                expected_returns=[c["expected_return"] for c in cases],
+                scopes=[_scope_from(c["scope"]) for c in cases] if cases else None,
+                construction=doc.get("construction", "manual"), metadata=doc.get("metadata", {}),
+                created=doc.get("created", ""),
+            )
+        except (KeyError, TypeError, json.JSONDecodeError) as exc:
+            raise ValueError(f"{path} is not a case-base JSON file: {exc}") from exc
+    with path.open(newline="") as fh:
+        rows = list(csv.reader(fh))
+    if not rows or "action" not in rows[0]:
+        raise ValueError(f"{path} is not a case-base CSV file (no 'action' column)")
+    header = rows[0]
+    a = header.index("action")
+    state_names = tuple(header[:a])
+    names = tuple(action_names) or tuple(dict.fromkeys(r[a] for r in rows[1:]))
+    try:
+        body = rows[1:]
+        return CaseBase(
+            name=name or path.stem, source_domain=source_domain, state_names=state_names, action_names=names,
+            problems=[[float(v) for v in r[:a]] for r in body],
+            actions=[names.index(r[a]) for r in body],
+            expected_returns=[float(r[a + 1]) for r in body],
+            scopes=[[float(v) for v in r[a + 2:]] for r in body] if body else None,
+        )
+    except (ValueError, IndexError) as exc:
+        raise ValueError(f"{path}: malformed case row: {exc}") from exc

@@ -1,0 +1,69 @@
+"""Fast, bounded service calls: ``call_async`` plus a private executor's ``spin_once`` loop.
+
+(``spin_until_future_complete`` costs ~13 ms per call with rclpy 7.1 here; this loop ~0.3 ms.)
+A ``ServiceCaller`` owns a node of its own, so it can be used from a worker thread or from
+inside another node's callback without re-entering that node's executor.
+"""
+
+from __future__ import annotations
+
+import time
+
+import rclpy
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
+
+from l3_common.service import PeerUnavailable, RemoteError
+
+
+class ServiceCaller:
+    def __init__(self, name: str, *, namespace: str = "", context=None, timeout_s: float = 30.0):
+        self.node = Node(name, namespace=namespace, context=context)
+        self.executor = SingleThreadedExecutor(context=context)
+        self.executor.add_node(self.node)
+        self.timeout_s = timeout_s
+        self._clients: dict[str, object] = {}
+
+    def client(self, srv_type, name: str):
+        if name not in self._clients:
+            self._clients[name] = self.node.create_client(srv_type, name)
+        return self._clients[name]
+
+    def wait_for(self, srv_type, name: str, timeout_s: float | None = None) -> None:
+        client = self.client(srv_type, name)
+        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
+        while not client.service_is_ready():
+            if time.monotonic() > deadline:
+                raise PeerUnavailable(f"service {client.srv_name} is not available")
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def call(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True):
+        """Call and return the response; raise PeerUnavailable / RemoteError on failure."""
+        client = self.client(srv_type, name)
+        if not client.service_is_ready():
+            self.wait_for(srv_type, name, timeout_s)
+        future = client.call_async(request)
+        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
+        while not future.done():
+            if time.monotonic() > deadline:
+                client.remove_pending_request(future)
+                raise PeerUnavailable(f"service {client.srv_name} did not answer within {self.timeout_s:.0f} s")
+            self.executor.spin_once(timeout_sec=0.1)
+        response = future.result()
+        if response is None:
+            raise PeerUnavailable(f"service {client.srv_name} returned no response")
+        status = getattr(response, "status", None)
+        if check and status is not None and status.code != 0:
+            raise RemoteError(client.srv_name, status)
+        return response
+
+    def destroy(self) -> None:
+        self.executor.remove_node(self.node)
+        self.node.destroy_node()
+        self.executor.shutdown()
+
+
+def ensure_init(args=None, domain_id: int | None = None):
+    """rclpy.init once for processes that only make calls (CLI)."""
+    if not rclpy.ok():
+        rclpy.init(args=args, domain_id=domain_id)

@@ -1,0 +1,102 @@
+"""Peers as if they were in-process cores: a simulator and a case base over services.
+
+``SimClient`` implements the ``l3_sim.core.domain`` interface (reset/step, names, bounds);
+``CaseRetriever`` is a callable returning a retrieval like ``l3_casebase.core.retrieve``.
+Both speak one batched request per call (N trials / N problems).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import yaml
+from l3_msgs.srv import QueryCases, ResetDomain, StepDomain
+
+from l3_common.arrays import flat, rows
+from l3_common.caller import ServiceCaller
+
+
+@dataclass(frozen=True)
+class _Reset:
+    states: np.ndarray
+
+
+@dataclass(frozen=True)
+class _Step:
+    states: np.ndarray
+    final_states: np.ndarray
+    rewards: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+
+
+class SimClient:
+    """A simulator node (``<namespace>/reset``, ``<namespace>/step``) as a Domain."""
+
+    def __init__(self, caller: ServiceCaller, namespace: str, domain: str, num_trials: int, seed: int,
+                 options: dict | None = None):
+        self.caller = caller
+        self.prefix = namespace.rstrip("/") + "/" if namespace else ""
+        self.name, self.num_trials, self.seed = domain, num_trials, seed
+        self.options = options or {}
+        self._configured = False
+
+    def reset(self, seed: int | None = None) -> _Reset:
+        request = ResetDomain.Request(domain=self.name, num_trials=self.num_trials,
+                                      seed=self.seed if seed is None else seed,
+                                      options_yaml=yaml.safe_dump(self.options) if self.options else "")
+        response = self.caller.call(ResetDomain, self.prefix + "reset", request)
+        self.state_names = tuple(response.state_names)
+        self.action_names = tuple(response.action_names)
+        self.state_low = np.asarray(response.state_low)
+        self.state_high = np.asarray(response.state_high)
+        self.dimension = int(response.dimension)
+        self._configured = True
+        return _Reset(rows(response.states, self.dimension, "states", count=self.num_trials))
+
+    def describe(self) -> None:
+        if not self._configured:
+            self.reset()
+
+    def step(self, actions: np.ndarray) -> _Step:
+        if not self._configured:
+            raise RuntimeError("SimClient.step before reset")
+        request = StepDomain.Request(actions=[int(a) for a in actions])
+        r = self.caller.call(StepDomain, self.prefix + "step", request)
+        d, n = self.dimension, self.num_trials
+        return _Step(rows(r.states, d, "states", count=n), rows(r.final_states, d, "final_states", count=n),
+                     np.asarray(r.rewards), np.asarray(r.terminated, dtype=bool), np.asarray(r.truncated, dtype=bool))
+
+
+@dataclass(frozen=True)
+class RemoteRetrieval:
+    found: np.ndarray
+    case_index: np.ndarray
+    action: np.ndarray
+    expected_return: np.ndarray
+    score: np.ndarray
+    projection_index: np.ndarray
+
+
+class CaseRetriever:
+    """Batched queries to a case-base node's ``query`` service."""
+
+    def __init__(self, caller: ServiceCaller, service: str, case_base: str, *, similarity: str,
+                 threshold: float, projections: np.ndarray | None):
+        self.caller, self.service, self.case_base = caller, service, case_base
+        self.similarity, self.threshold = similarity, float(threshold)
+        self.projections = None if projections is None else np.asarray(projections, dtype=np.int64)
+
+    def __call__(self, states: np.ndarray) -> RemoteRetrieval:
+        states = np.asarray(states, dtype=np.float64)
+        request = QueryCases.Request(name=self.case_base, dimension=states.shape[1], problems=flat(states),
+                                     similarity=self.similarity, threshold=self.threshold)
+        if self.projections is not None:
+            request.projection = [int(v) for v in self.projections.ravel()]
+            request.projection_width = int(self.projections.shape[1])
+        r = self.caller.call(QueryCases, self.service, request)
+        index = np.asarray(r.case_index, dtype=np.int64)
+        return RemoteRetrieval(index >= 0, index, np.asarray(r.action, dtype=np.int64),
+                               np.asarray(r.expected_return), np.asarray(r.score),
+                               np.asarray(r.projection_index, dtype=np.int64))

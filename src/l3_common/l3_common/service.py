@@ -1,0 +1,69 @@
+"""Service callbacks that never crash their node.
+
+``guarded(node, response_type)`` wraps a callback ``(request, response) -> response``: a
+``ValueError``/``TypeError`` becomes INVALID_ARGUMENT, ``KeyError``/``FileNotFoundError``
+NOT_FOUND, ``FileExistsError``/``RuntimeError`` FAILED_PRECONDITION, ``PeerUnavailable``
+UNAVAILABLE, anything else INTERNAL; the message names the problem and is logged.
+"""
+
+from __future__ import annotations
+
+import functools
+import traceback
+
+from l3_msgs.msg import Status
+
+
+class PeerUnavailable(RuntimeError):
+    """A node this one depends on did not answer."""
+
+
+class RemoteError(RuntimeError):
+    """A peer answered with a non-OK status."""
+
+    def __init__(self, service: str, status: Status):
+        super().__init__(f"{service}: {status.message}")
+        self.code = status.code
+
+
+def ok(message: str = "") -> Status:
+    return Status(code=Status.OK, message=message)
+
+
+def _code_for(exc: BaseException) -> int:
+    if isinstance(exc, PeerUnavailable):
+        return Status.UNAVAILABLE
+    if isinstance(exc, RemoteError):
+        return exc.code
+    if isinstance(exc, (ValueError, TypeError)):
+        return Status.INVALID_ARGUMENT
+    if isinstance(exc, (KeyError, FileNotFoundError, LookupError)):
+        return Status.NOT_FOUND
+    if isinstance(exc, (FileExistsError, RuntimeError)):
+        return Status.FAILED_PRECONDITION
+    return Status.INTERNAL
+
+
+def guarded(node, name: str):
+    """Decorator for a service callback of ``node`` serving ``name``."""
+
+    def wrap(callback):
+        @functools.wraps(callback)
+        def serve(request, response):
+            try:
+                response = callback(request, response)
+                if not response.status.message and response.status.code == Status.OK:
+                    response.status = ok()
+                return response
+            except Exception as exc:  # noqa: BLE001 - a service must answer, never crash
+                message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+                response.status = Status(code=_code_for(exc), message=f"{name}: {message}")
+                level = node.get_logger().error if response.status.code == Status.INTERNAL else node.get_logger().warn
+                level(response.status.message)
+                if response.status.code == Status.INTERNAL:
+                    node.get_logger().error(traceback.format_exc())
+                return response
+
+        return serve
+
+    return wrap

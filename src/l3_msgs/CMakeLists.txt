@@ -1,0 +1,33 @@
+cmake_minimum_required(VERSION 3.8)
+project(l3_msgs)
+
+find_package(ament_cmake REQUIRED)
+find_package(rosidl_default_generators REQUIRED)
+find_package(std_msgs REQUIRED)
+
+rosidl_generate_interfaces(${PROJECT_NAME}
+  "msg/Status.msg"
+  "msg/BatchState.msg"
+  "msg/BatchAction.msg"
+  "msg/Case.msg"
+  "msg/CaseBaseInfo.msg"
+  "msg/ActionMapping.msg"
+  "msg/EpisodeStats.msg"
+  "msg/ExperimentStatus.msg"
+  "srv/ResetDomain.srv"
+  "srv/StepDomain.srv"
+  "srv/BuildCaseBase.srv"
+  "srv/InsertCases.srv"
+  "srv/QueryCases.srv"
+  "srv/ListCases.srv"
+  "srv/DescribeCaseBase.srv"
+  "srv/CaseBaseFile.srv"
+  "srv/LearnMapping.srv"
+  "srv/MapAction.srv"
+  "srv/GetMappingTable.srv"
+  "srv/ExperimentControl.srv"
+  DEPENDENCIES std_msgs
+)
+
+ament_export_dependencies(rosidl_default_runtime)
+ament_package()

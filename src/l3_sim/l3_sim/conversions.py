@@ -1,0 +1,42 @@
+"""Pure conversions between the sim core and l3_msgs (no node state)."""
+
+from __future__ import annotations
+
+import numpy as np
+import yaml
+from l3_common.arrays import flat
+from l3_msgs.msg import BatchAction, BatchState
+
+
+def parse_options(text: str) -> dict:
+    """Domain settings from YAML text ("" = none); errors name the problem."""
+    if not text.strip():
+        return {}
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ValueError(f"options_yaml is not valid YAML: {exc}") from None
+    if not isinstance(data, dict):
+        raise ValueError("options_yaml must be a mapping of setting: value")
+    return data
+
+
+def state_message(domain, states: np.ndarray, episodes: np.ndarray, steps: np.ndarray, stamp) -> BatchState:
+    msg = BatchState()
+    msg.header.stamp = stamp
+    msg.domain = domain.name
+    msg.num_trials = int(states.shape[0])
+    msg.dimension = int(states.shape[1])
+    msg.state_names = list(domain.state_names)
+    msg.states = flat(states)
+    msg.episode = [int(v) for v in episodes]
+    msg.step = [int(v) for v in steps]
+    return msg
+
+
+def action_message(domain_name: str, actions: np.ndarray, stamp) -> BatchAction:
+    msg = BatchAction()
+    msg.header.stamp = stamp
+    msg.domain = domain_name
+    msg.actions = [int(a) for a in actions]
+    return msg

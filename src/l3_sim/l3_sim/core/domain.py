@@ -1,0 +1,65 @@
+"""The interface every simulated domain implements (gymnasium-style, vectorised).
+
+A domain holds ``num_trials`` independent instances that step in lockstep. Actions are
+integers, one per trial; ``-1`` holds a trial (it is not stepped, its reward is 0). A trial
+whose episode ends (goal reached, or the step cap) is reset inside the same ``step`` call:
+``final_states`` carries the state the step reached and ``states`` the state the next decision
+sees. Each trial draws its random start from its own stream, so trials are independent of how
+many others run beside them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class ResetResult:
+    states: np.ndarray  # (N, d) float64
+
+
+@dataclass(frozen=True)
+class StepResult:
+    states: np.ndarray  # (N, d) after resetting the trials that ended
+    final_states: np.ndarray  # (N, d) reached by this step
+    rewards: np.ndarray  # (N,) float64
+    terminated: np.ndarray  # (N,) bool, goal reached
+    truncated: np.ndarray  # (N,) bool, step cap hit (and not terminated)
+
+
+class Domain(Protocol):
+    name: str
+    state_names: tuple[str, ...]
+    action_names: tuple[str, ...]
+    state_low: np.ndarray
+    state_high: np.ndarray
+    num_trials: int
+
+    def reset(self, seed: int | None = None) -> ResetResult: ...
+
+    def step(self, actions: np.ndarray) -> StepResult: ...
+
+
+def validate_actions(actions: object, num_trials: int, num_actions: int) -> np.ndarray:
+    """Return ``actions`` as an int64 vector, or raise ValueError naming what is wrong."""
+    arr = np.asarray(actions)
+    if arr.shape != (num_trials,):
+        raise ValueError(f"expected {num_trials} actions (one per trial), got shape {arr.shape}")
+    if arr.dtype.kind not in "iu":
+        raise ValueError(f"actions must be integers, got dtype {arr.dtype}")
+    arr = arr.astype(np.int64)
+    bad = (arr < -1) | (arr >= num_actions)
+    if bad.any():
+        raise ValueError(
+            f"action {int(arr[bad][0])} out of range: valid are 0..{num_actions - 1} or -1 (hold)"
+        )
+    return arr
+
+
+def trial_streams(seed: int | None, num_trials: int) -> list[np.random.Generator]:
+    """One independent numpy Generator per trial, derived from ``seed``."""
+    children = np.random.SeedSequence(seed).spawn(num_trials)
+    return [np.random.default_rng(child) for child in children]

@@ -1,0 +1,123 @@
+"""Simulator node: N lockstep trials of one domain behind reset/step services.
+
+Services (relative to the node's namespace):
+    reset (l3_msgs/srv/ResetDomain): reset all trials; may switch domain, trial count, seed
+        and domain settings. Answers with names, bounds and the start states.
+    step (l3_msgs/srv/StepDomain): step every trial once (action -1 holds a trial); trials
+        whose episode ends are reset in the same call.
+
+Topics (published, reliable, keep-last 100, for observers and the recorder):
+    state (l3_msgs/msg/BatchState): states of all trials after every reset and step.
+    action (l3_msgs/msg/BatchAction): the actions each step applied.
+
+Parameters:
+    domain (string, "mountain_car_2d"): domain at start-up (see l3_sim.core.DOMAINS).
+    num_trials (int, 1): parallel trials.
+    seed (int, 0): seed of the per-trial start-state streams.
+    options_yaml (string, ""): domain settings, e.g. "{max_steps: 5000}".
+    publish_state (bool, true): publish the state/action topics.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import rclpy
+from l3_common.arrays import flat
+from l3_common.service import guarded
+from l3_msgs.msg import BatchAction, BatchState
+from l3_msgs.srv import ResetDomain, StepDomain
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+from l3_sim.conversions import action_message, parse_options, state_message
+from l3_sim.core import make_domain
+
+OBSERVER_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+
+
+class SimNode(Node):
+    def __init__(self, **kwargs):
+        super().__init__("sim", **kwargs)
+        self.declare_parameter("domain", "mountain_car_2d")
+        self.declare_parameter("num_trials", 1)
+        self.declare_parameter("seed", 0)
+        self.declare_parameter("options_yaml", "")
+        self.declare_parameter("publish_state", True)
+        p = self.get_parameter
+        self._options = parse_options(p("options_yaml").value)
+        self.domain = make_domain(p("domain").value, p("num_trials").value, p("seed").value, **self._options)
+        self._reset_counters()
+        self._publish = bool(p("publish_state").value)
+        self.state_pub = self.create_publisher(BatchState, "state", OBSERVER_QOS)
+        self.action_pub = self.create_publisher(BatchAction, "action", OBSERVER_QOS)
+        self.create_service(ResetDomain, "reset", guarded(self, "reset")(self._on_reset))
+        self.create_service(StepDomain, "step", guarded(self, "step")(self._on_step))
+        self.get_logger().info(f"serving {self.domain.name} x {self.domain.num_trials} trials")
+
+    def _reset_counters(self) -> None:
+        n = self.domain.num_trials
+        self._episodes = np.zeros(n, dtype=np.int64)
+        self._steps = np.zeros(n, dtype=np.int64)
+
+    def _on_reset(self, request: ResetDomain.Request, response: ResetDomain.Response):
+        options = parse_options(request.options_yaml) if request.options_yaml else self._options
+        name = request.domain or self.domain.name
+        trials = int(request.num_trials) or self.domain.num_trials
+        seed = self.domain.seed if request.seed < 0 else int(request.seed)
+        if (name, trials, options) != (self.domain.name, self.domain.num_trials, self._options):
+            self.domain = make_domain(name, trials, seed, **options)  # raises on bad input, keeps the old one
+            self._options = options
+        states = self.domain.reset(seed).states
+        self._reset_counters()
+        self._emit(states)
+        response.domain = self.domain.name
+        response.num_trials = self.domain.num_trials
+        response.dimension = len(self.domain.state_names)
+        response.state_names = list(self.domain.state_names)
+        response.action_names = list(self.domain.action_names)
+        response.state_low = flat(self.domain.state_low)
+        response.state_high = flat(self.domain.state_high)
+        response.states = flat(states)
+        return response
+
+    def _on_step(self, request: StepDomain.Request, response: StepDomain.Response):
+        actions = np.asarray(request.actions, dtype=np.int64)
+        result = self.domain.step(actions)
+        moving = actions >= 0
+        ended = result.terminated | result.truncated
+        self._steps[moving] += 1
+        self._steps[ended] = 0
+        self._episodes[ended] += 1
+        if self._publish:
+            self.action_pub.publish(action_message(self.domain.name, actions, self.get_clock().now().to_msg()))
+        self._emit(result.states)
+        response.states = flat(result.states)
+        response.final_states = flat(result.final_states)
+        response.rewards = flat(result.rewards)
+        response.terminated = [bool(v) for v in result.terminated]
+        response.truncated = [bool(v) for v in result.truncated]
+        return response
+
+    def _emit(self, states: np.ndarray) -> None:
+        if self._publish:
+            stamp = self.get_clock().now().to_msg()
+            self.state_pub.publish(state_message(self.domain, states, self._episodes, self._steps, stamp))
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = SimNode()
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == "__main__":
+    main()
