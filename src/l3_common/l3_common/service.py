@@ -58,10 +58,11 @@ def guarded(node, name: str):
             except Exception as exc:  # noqa: BLE001 - a service must answer, never crash
                 message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
                 response.status = Status(code=_code_for(exc), message=f"{name}: {message}")
-                level = node.get_logger().error if response.status.code == Status.INTERNAL else node.get_logger().warn
-                level(response.status.message)
+                # (rclpy ties a severity to each logging call site: one call per level)
                 if response.status.code == Status.INTERNAL:
-                    node.get_logger().error(traceback.format_exc())
+                    node.get_logger().error(f"{response.status.message}\n{traceback.format_exc()}")
+                else:
+                    node.get_logger().warning(response.status.message)
                 return response
 
         return serve

@@ -66,11 +66,13 @@ def retrieve(
         raise ValueError(f"case base {case_base.name!r} is empty")
     problems = np.asarray(problems, dtype=np.float64)
     d = case_base.dimension
-    if projections is None:
-        projections = np.arange(d)[None, :]
-    projections = np.asarray(projections, dtype=np.int64)
     if problems.ndim != 2:
         raise ValueError(f"problems must be a 2-D array (N, D), got shape {problems.shape}")
+    if projections is None:
+        if problems.shape[1] != d:
+            raise ValueError(f"problems have {problems.shape[1]} attributes, the case base {d}; give projections")
+        projections = np.arange(d)[None, :]
+    projections = np.asarray(projections, dtype=np.int64)
     if projections.ndim != 2 or projections.shape[1] != d:
         raise ValueError(f"each projection must pick {d} problem attributes (the case dimension)")
     if projections.size and (projections.min() < 0 or projections.max() >= problems.shape[1]):

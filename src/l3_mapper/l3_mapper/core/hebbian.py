@@ -65,9 +65,9 @@ class VelocityChangeProbe:
 
     def __init__(self, domain, velocity_indices: list[int]):
         self.domain = domain
-        self.action_names = tuple(domain.action_names)
         self.indices = np.asarray(velocity_indices, dtype=np.int64)
         self._previous = np.asarray(domain.reset().states)[:, self.indices]
+        self.action_names = tuple(domain.action_names)
 
     def consequences(self, actions: np.ndarray) -> np.ndarray:
         result = self.domain.step(actions)

@@ -1,0 +1,124 @@
+"""Test harness for ROS: isolated domains, in-process nodes, real processes, bounded waits.
+
+* ``isolated_domain_id()`` picks a ROS domain no other test run on this host uses (a lock
+  file per id under /tmp), so parallel runs never cross-talk.
+* ``NodeSpinner`` spins in-process nodes of one rclpy Context in a background thread.
+* ``NodeProcess`` starts an installed node executable as a real process and stops it
+  (SIGINT, then SIGKILL), removing the Fast DDS shared-memory files the run left behind.
+* ``wait_until`` polls a condition with a deadline instead of sleeping a fixed time.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import os
+import signal
+import subprocess
+import threading
+import time
+from pathlib import Path
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import MultiThreadedExecutor
+
+SHM = Path("/dev/shm")
+
+
+def wait_until(predicate, timeout_s: float = 20.0, interval_s: float = 0.02, message: str = "condition"):
+    deadline = time.monotonic() + timeout_s
+    while True:
+        value = predicate()
+        if value:
+            return value
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"timed out after {timeout_s:.0f} s waiting for {message}")
+        time.sleep(interval_s)
+
+
+_locks = []
+
+
+def isolated_domain_id() -> int:
+    """A domain id in 1..100 whose lock this process holds for its lifetime."""
+    start = os.getpid() % 100
+    for k in range(100):
+        domain = (start + k) % 100 + 1
+        fh = open(f"/tmp/l3-ros-domain-{domain}.lock", "w")  # noqa: SIM115 - held until exit
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            fh.close()
+            continue
+        _locks.append(fh)
+        return domain
+    raise RuntimeError("no free ROS domain id")
+
+
+def new_context(domain_id: int) -> Context:
+    context = Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    return context
+
+
+class NodeSpinner:
+    def __init__(self, context: Context, nodes):
+        self.executor = MultiThreadedExecutor(num_threads=4, context=context)
+        self.nodes = list(nodes)
+        for node in self.nodes:
+            self.executor.add_node(node)
+        self._thread = threading.Thread(target=self.executor.spin, daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self.executor.shutdown(timeout_sec=5.0)
+        for node in self.nodes:
+            node.destroy_node()
+        self._thread.join(timeout=5.0)
+
+
+def shm_files() -> set[str]:
+    if not SHM.is_dir():
+        return set()
+    return {p.name for p in SHM.iterdir() if "fastrtps" in p.name or "fast_datasharing" in p.name}
+
+
+def remove_shm(names: set[str]) -> None:
+    for name in names:
+        try:
+            (SHM / name).unlink()
+        except OSError:
+            pass
+
+
+def executable(package: str, name: str) -> str:
+    from ament_index_python.packages import get_package_prefix
+
+    path = Path(get_package_prefix(package)) / "lib" / package / name
+    if not path.exists():
+        raise FileNotFoundError(f"{path} is not installed (run colcon build)")
+    return str(path)
+
+
+class NodeProcess:
+    """A node executable run as a real process in the test's domain."""
+
+    def __init__(self, package: str, exe: str, domain_id: int, *, namespace: str = "/",
+                 parameters: dict | None = None, log_dir: Path | None = None):
+        args = [executable(package, exe), "--ros-args", "-r", f"__ns:={namespace}"]
+        for key, value in (parameters or {}).items():
+            args += ["-p", f"{key}:={value}"]
+        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
+        self.log = open((log_dir or Path("/tmp")) / f"{exe}-{namespace.strip('/').replace('/', '_') or 'root'}.log", "w")  # noqa: SIM115
+        self.proc = subprocess.Popen(args, env=env, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
+
+    def stop(self, timeout_s: float = 10.0) -> int:
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self.log.close()
+        return self.proc.returncode

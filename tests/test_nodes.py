@@ -1,0 +1,183 @@
+"""Each node in-process: services answer, bad input gets a clear status, never a crash."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+rclpy = pytest.importorskip("rclpy")
+
+from l3_common.service import RemoteError  # noqa: E402
+from l3_msgs.msg import Case, Status  # noqa: E402
+from l3_msgs.srv import (  # noqa: E402
+    BuildCaseBase,
+    CaseBaseFile,
+    DescribeCaseBase,
+    ExperimentControl,
+    GetMappingTable,
+    InsertCases,
+    LearnMapping,
+    ListCases,
+    MapAction,
+    QueryCases,
+    ResetDomain,
+    StepDomain,
+)
+
+
+def test_sim_reset_and_step_match_the_core(graph, caller):
+    from l3_sim.core import make_domain
+    from l3_sim.node import SimNode
+
+    graph.add(SimNode, "t1", {"domain": "mountain_car_3d", "num_trials": 3, "seed": 5})
+    graph.spin()
+    reset = caller.call(ResetDomain, "/t1/reset", ResetDomain.Request(seed=-1))
+    assert list(reset.state_names) == ["x", "x_dot", "y", "y_dot"]
+    assert list(reset.action_names) == ["neutral", "west", "east", "south", "north"]
+    core = make_domain("mountain_car_3d", 3, 5)
+    np.testing.assert_array_equal(np.reshape(reset.states, (3, 4)), core.reset().states)
+    for actions in ([1, 2, -1], [4, 0, 3]):
+        r = caller.call(StepDomain, "/t1/step", StepDomain.Request(actions=actions))
+        expected = core.step(np.array(actions))
+        np.testing.assert_array_equal(np.reshape(r.states, (3, 4)), expected.states)
+        np.testing.assert_array_equal(r.rewards, expected.rewards)
+
+
+@pytest.mark.parametrize(
+    ("actions", "needle"), [([0, 1], "expected 3 actions"), ([7, 0, 0], "out of range")]
+)
+def test_sim_rejects_bad_actions_and_keeps_serving(graph, caller, actions, needle):
+    from l3_sim.node import SimNode
+
+    graph.add(SimNode, "t2", {"num_trials": 3})
+    graph.spin()
+    r = caller.call(StepDomain, "/t2/step", StepDomain.Request(actions=actions), check=False)
+    assert r.status.code == Status.INVALID_ARGUMENT and needle in r.status.message
+    bad = caller.call(ResetDomain, "/t2/reset", ResetDomain.Request(domain="no_such", seed=-1), check=False)
+    assert bad.status.code == Status.INVALID_ARGUMENT and "unknown domain" in bad.status.message
+    ok = caller.call(StepDomain, "/t2/step", StepDomain.Request(actions=[0, 1, 2]))
+    assert len(ok.states) == 6  # still the old domain, still serving
+
+
+def _build_request(name="cb", n=50, seed=0):
+    rng = np.random.default_rng(seed)
+    states = rng.uniform([-1.2, -0.07], [0.6, 0.07], (n, 2))
+    values = rng.normal(size=(n, 3))
+    return BuildCaseBase.Request(
+        name=name, construction="argmax", num_cases=n, seed=1, source_domain="mountain_car_2d",
+        state_names=["x", "x_dot"], action_names=["left", "neutral", "right"], dimension=2,
+        sample_states=states.ravel().tolist(), sample_values=values.ravel().tolist()), states, values
+
+
+def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
+    from l3_casebase.core import build_case_base, retrieve
+    from l3_casebase.node import CaseBaseNode
+
+    graph.add(CaseBaseNode, "t3", {"database": str(tmp_path / "cb.sqlite")})
+    graph.spin()
+    request, states, values = _build_request()
+    info = caller.call(BuildCaseBase, "/t3/build", request).info
+    assert (info.name, info.num_cases, info.construction) == ("cb", 50, "argmax")
+    problems = np.array([[-0.5, 0.0, 0.1, 0.01], [0.3, -0.02, -1.0, 0.05]])
+    q = caller.call(QueryCases, "/t3/query", QueryCases.Request(
+        name="cb", dimension=4, problems=problems.ravel().tolist(), projection=[0, 1, 2, 3], projection_width=2,
+        similarity="manhattan", threshold=0.2))
+    core = build_case_base(name="cb", construction="argmax", num_cases=50, states=states, values=values,
+                           source_domain="mountain_car_2d", state_names=("x", "x_dot"),
+                           action_names=("left", "neutral", "right"), seed=1)
+    expected = retrieve(core, problems, threshold=0.2, projections=np.array([[0, 1], [2, 3]]))
+    assert list(q.case_index) == expected.case_index.tolist()
+    assert list(q.projection_index) == expected.projection_index.tolist()
+    listed = caller.call(ListCases, "/t3/list", ListCases.Request(name="cb", offset=10, limit=5))
+    assert listed.total == 50 and len(listed.cases) == 5
+    assert listed.cases[0].problem.tolist() == core.problems[10].tolist()
+    path = tmp_path / "cb.json"
+    caller.call(CaseBaseFile, "/t3/export", CaseBaseFile.Request(name="cb", path=str(path)))
+    again = caller.call(CaseBaseFile, "/t3/import", CaseBaseFile.Request(name="cb2", path=str(path)))
+    assert again.num_cases == 50
+    names = [c.name for c in caller.call(DescribeCaseBase, "/t3/describe", DescribeCaseBase.Request()).case_bases]
+    assert names == ["cb", "cb2"]
+
+
+def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
+    from l3_casebase.node import CaseBaseNode
+
+    graph.add(CaseBaseNode, "t4")
+    graph.spin()
+    missing = caller.call(QueryCases, "/t4/query", QueryCases.Request(name="nope", dimension=2, problems=[0.0, 0.0],
+                                                                      threshold=math.nan), check=False)
+    assert missing.status.code == Status.NOT_FOUND and "nope" in missing.status.message
+    request, _, _ = _build_request(n=10)
+    request.sample_values = request.sample_values[:-1]
+    r = caller.call(BuildCaseBase, "/t4/build", request, check=False)
+    assert r.status.code == Status.INVALID_ARGUMENT and "sample_values" in r.status.message
+    request, _, _ = _build_request(n=10)
+    caller.call(BuildCaseBase, "/t4/build", request)
+    nan = caller.call(QueryCases, "/t4/query", QueryCases.Request(name="cb", dimension=2, problems=[math.nan, 0.0],
+                                                                  threshold=0.1), check=False)
+    assert nan.status.code == Status.INVALID_ARGUMENT and "NaN" in nan.status.message
+    wrong = caller.call(QueryCases, "/t4/query", QueryCases.Request(name="cb", dimension=3, problems=[0.0] * 3,
+                                                                    threshold=0.1), check=False)
+    assert wrong.status.code == Status.INVALID_ARGUMENT
+    gone = caller.call(CaseBaseFile, "/t4/import", CaseBaseFile.Request(path=str(tmp_path / "none.csv")), check=False)
+    assert gone.status.code == Status.NOT_FOUND and "none.csv" in gone.status.message
+    bad_case = InsertCases.Request(name="cb", cases=[Case(problem=[0.0], action=0)])
+    r = caller.call(InsertCases, "/t4/insert", bad_case, check=False)
+    assert r.status.code == Status.INVALID_ARGUMENT and "problem has 1 values" in r.status.message
+    with pytest.raises(RemoteError, match="already exists"):
+        caller.call(BuildCaseBase, "/t4/build", _build_request(n=10)[0])
+
+
+def test_mapper_learns_table1_through_two_sim_nodes(graph, caller):
+    from l3_mapper.node import MapperNode
+    from l3_sim.node import SimNode
+
+    graph.add(SimNode, "/t5/source")
+    graph.add(SimNode, "/t5/target")
+    graph.add(MapperNode, "/t5/mapper", {"source_sim": "/t5/source", "target_sim": "/t5/target"})
+    graph.spin()
+    early = caller.call(MapAction, "/t5/mapper/map", MapAction.Request(target_action="west"), check=False)
+    assert early.status.code == Status.FAILED_PRECONDITION and "learn" in early.status.message
+    r = caller.call(LearnMapping, "/t5/mapper/learn", LearnMapping.Request(
+        source_domain="mountain_car_2d", target_domain="mountain_car_3d", iterations=500_000, learning_rate=math.nan,
+        bias=math.nan, parallel=5000, seed=3), timeout_s=120)
+    table = dict(zip(r.mapping.target_actions, (r.mapping.source_actions[i] for i in r.mapping.target_to_source),
+                     strict=True))
+    assert table == {"neutral": "neutral", "west": "left", "east": "right", "south": "left", "north": "right"}
+    m = caller.call(MapAction, "/t5/mapper/map", MapAction.Request(target_action="north"))
+    assert m.source_action == "right"
+    bad = caller.call(MapAction, "/t5/mapper/map", MapAction.Request(target_action="up"), check=False)
+    assert bad.status.code == Status.INVALID_ARGUMENT and "unknown target action" in bad.status.message
+    assert caller.call(GetMappingTable, "/t5/mapper/get_table", GetMappingTable.Request()).mapping.iterations == 500_000
+
+
+def test_mapper_reports_missing_sim_as_unavailable(graph, caller):
+    from l3_mapper.node import MapperNode
+
+    graph.add(MapperNode, "/t6/mapper", {"source_sim": "/t6/none", "target_sim": "/t6/none"})
+    graph.spin()
+    node = graph.nodes[0]
+    node._caller.timeout_s = 1.0
+    r = caller.call(LearnMapping, "/t6/mapper/learn", LearnMapping.Request(
+        source_domain="mountain_car_2d", target_domain="mountain_car_3d", iterations=10, learning_rate=math.nan,
+        bias=math.nan), check=False)
+    assert r.status.code == Status.UNAVAILABLE and "not available" in r.status.message
+
+
+def test_agent_rejects_bad_settings(graph, caller):
+    from l3_agent.node import AgentNode
+
+    graph.add(AgentNode, "t7")
+    graph.spin()
+    r = caller.call(ExperimentControl, "/t7/control", ExperimentControl.Request(command=0, settings_yaml="[1, 2"),
+                    check=False)
+    assert r.status.code == Status.INVALID_ARGUMENT and "YAML" in r.status.message
+    r = caller.call(ExperimentControl, "/t7/control",
+                    ExperimentControl.Request(command=0, settings_yaml="{stage: target, job: {domain: x}}"), check=False)
+    assert r.status.code == Status.INVALID_ARGUMENT and "missing" in r.status.message
+    idle = caller.call(ExperimentControl, "/t7/control", ExperimentControl.Request(command=2))
+    assert idle.state == "idle"
