@@ -14,6 +14,9 @@ Topics (published):
     episode_stats (l3_msgs/msg/EpisodeStats): the episodes that ended, per tick (reliable).
     status (l3_msgs/msg/ExperimentStatus): progress, at most every progress_period_s (reliable).
 
+Peers are named relative to the graph namespace, the parent of this node's namespace (node
+``/l3/agent`` finds ``/l3/source``); absolute names work too.
+
 Parameters:
     source_sim (string, "source"): namespace of the source-domain simulator node.
     target_sim (string, "target"): namespace of the target-domain simulator node.
@@ -31,7 +34,7 @@ import time
 
 import numpy as np
 import rclpy
-from l3_common.caller import ServiceCaller
+from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import CaseRetriever, SimClient
 from l3_common.service import guarded
 from l3_msgs.msg import EpisodeStats, ExperimentStatus, Status
@@ -99,7 +102,7 @@ class AgentNode(Node):
         return f"{prefix.rstrip('/')}/{service}" if prefix else service
 
     def _run(self, stage: str, job: LearningJob) -> None:
-        caller = ServiceCaller("agent_worker", namespace=self.get_namespace(), context=self.context,
+        caller = ServiceCaller("agent_worker", namespace=graph_namespace(self.get_namespace()), context=self.context,
                                timeout_s=float(self.get_parameter("call_timeout_s").value))
         try:
             result = self._execute(caller, stage, job)

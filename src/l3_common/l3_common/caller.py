@@ -63,6 +63,16 @@ class ServiceCaller:
         self.executor.shutdown()
 
 
+def graph_namespace(node_namespace: str) -> str:
+    """The parent of a node's namespace: peers' relative names resolve there.
+
+    Each L3 node runs in its own namespace below the graph's (``/l3/agent``, ``/l3/source``,
+    ...); a peer name such as ``source`` then means ``/l3/source``.
+    """
+    parent = node_namespace.rstrip("/").rsplit("/", 1)[0]
+    return parent or "/"
+
+
 def ensure_init(args=None, domain_id: int | None = None):
     """rclpy.init once for processes that only make calls (CLI)."""
     if not rclpy.ok():

@@ -4,6 +4,9 @@ Learning (Algorithm 4) drives two simulator nodes through their services: each b
 ``parallel`` cars of the source and of the target domain with random actions and measures
 the velocity changes (Eq. 10).
 
+Peers are named relative to the graph namespace, the parent of this node's namespace (node
+``/l3/mapper`` finds ``/l3/source``); absolute names work too.
+
 Services (relative to the node's namespace):
     learn (l3_msgs/srv/LearnMapping): learn a mapping; unset fields take the parameters.
     map (l3_msgs/srv/MapAction): the source action of one target action.
@@ -28,7 +31,7 @@ from __future__ import annotations
 import math
 
 import rclpy
-from l3_common.caller import ServiceCaller
+from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import SimClient
 from l3_common.service import guarded
 from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction
@@ -53,7 +56,7 @@ class MapperNode(Node):
         self.declare_parameter("target_consequences", [1, 3])
         self.mapping = None
         self._domains = ("", "")
-        self._caller = ServiceCaller("mapper_client", namespace=self.get_namespace(), context=self.context)
+        self._caller = ServiceCaller("mapper_client", namespace=graph_namespace(self.get_namespace()), context=self.context)
         self.create_service(LearnMapping, "learn", guarded(self, "learn")(self._on_learn))
         self.create_service(MapAction, "map", guarded(self, "map")(self._on_map))
         self.create_service(GetMappingTable, "get_table", guarded(self, "get_table")(self._on_table))

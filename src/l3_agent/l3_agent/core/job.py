@@ -9,7 +9,7 @@ for CB-HARL, a case retriever. The agent node and the in-process runner both cal
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields
 
 import numpy as np
 
@@ -121,6 +121,19 @@ class LearningJob:
         if job.trials < 1 or job.episodes < 1:
             raise ValueError("trials and episodes must be >= 1")
         return job
+
+
+def _plain(value):
+    if isinstance(value, dict):
+        return {k: _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def job_to_dict(job: LearningJob) -> dict:
+    """The inverse of ``LearningJob.from_dict`` (plain lists and dicts, YAML-safe)."""
+    return _plain(asdict(job))
 
 
 @dataclass

@@ -1,0 +1,77 @@
+"""The same seed gives identical per-episode results through the node graph and in-process."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+pytestmark = pytest.mark.ros
+
+rclpy = pytest.importorskip("rclpy")
+
+
+def small_experiment():
+    from l3_bringup.experiment import Experiment, load_experiment
+
+    return Experiment(load_experiment("mountain_car", {
+        "trials": 3, "seed": 11,
+        "source": {"episodes": 6, "domain_options": {"max_steps": 1500}},
+        "casebase": {"num_cases": 60},
+        "mapping": {"iterations": 200_000, "parallel": 2000},
+        "target": {"episodes": 4, "domain_options": {"max_steps": 600}},
+    }))
+
+
+@pytest.fixture()
+def l3_graph(graph):
+    from l3_agent.node import AgentNode
+    from l3_casebase.node import CaseBaseNode
+    from l3_mapper.node import MapperNode
+    from l3_sim.node import SimNode
+
+    for ns in ("/g/source", "/g/target"):
+        graph.add(SimNode, ns)
+    graph.add(CaseBaseNode, "/g/casebase")
+    graph.add(MapperNode, "/g/mapper")
+    graph.add(AgentNode, "/g/agent")
+    graph.spin()
+    return graph
+
+
+def test_graph_equals_batch(l3_graph, ros_context):
+    from l3_bringup import inprocess
+    from l3_bringup.graph import GraphClient, curves_of
+
+    exp = small_experiment()
+    s = exp.settings
+    client = GraphClient("g", context=ros_context)
+    try:
+        client.wait_for_graph()
+        source_job = exp.source_job()
+        graph_source = client.run_job(exp.name, "source", source_job)
+        batch_source = inprocess.run_source(source_job, "mountain_car_2d", progress=False)
+        np.testing.assert_array_equal(curves_of(graph_source).returns, batch_source.curves.returns)
+
+        name = exp.case_base_name("argmax")
+        assert graph_source["case_bases"] == [name]
+        graph_cb = client.case_base(name)
+        batch_cb = batch_source.case_bases["argmax"]
+        np.testing.assert_array_equal(graph_cb.problems, batch_cb.problems)
+        np.testing.assert_array_equal(graph_cb.actions, batch_cb.actions)
+
+        seed = int(s["seed"]) + 2
+        graph_map = client.learn_mapping(s["mapping"], "mountain_car_2d", "mountain_car_3d", seed)
+        batch_map = inprocess.run_mapping(s["mapping"], "mountain_car_2d", "mountain_car_3d", seed)
+        np.testing.assert_array_equal(graph_map.target_to_source, batch_map.target_to_source)
+        np.testing.assert_allclose(np.reshape(graph_map.weights, (5, 3)), batch_map.weights, rtol=0, atol=1e-15)
+
+        for label in exp.labels:
+            job = exp.target_job(label)
+            graph_target = curves_of(client.run_job(exp.name, "target", job))
+            batch_target = inprocess.run_target(job, batch_cb, batch_map.target_to_source, progress=False)
+            np.testing.assert_array_equal(graph_target.returns, batch_target.returns, err_msg=label)
+            np.testing.assert_array_equal(graph_target.heuristic_fraction, batch_target.heuristic_fraction)
+        # the heuristic really acted in the L3 run (the comparison is not vacuous)
+        assert batch_target.heuristic_fraction.max() > 0
+    finally:
+        client.destroy()
