@@ -14,6 +14,8 @@ if [ -f "$_l3_root/install/setup.bash" ]; then
   # shellcheck disable=SC1091
   . "$_l3_root/install/setup.bash"
 fi
+# the `l3` command (ament_python installs console scripts under lib/<package>)
+[ -d "$_l3_root/install/l3_bringup/lib/l3_bringup" ] && export PATH="$_l3_root/install/l3_bringup/lib/l3_bringup:$PATH"
 export RMW_IMPLEMENTATION="${RMW_IMPLEMENTATION:-rmw_fastrtps_cpp}"
 export ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST
 # One domain per run so parallel runs never cross-talk (1..100 keeps Fast DDS ports valid).

@@ -2,5 +2,7 @@
 base: mountain_car.yaml
 trials: 5
 source: {episodes: 100}
-mapping: {iterations: 100000}
-target: {episodes: 300}
+target: {episodes: 100}
+algorithms:                     # L3 through the graph; the no-transfer baselines in-process
+  SARSA(λ): {backend: inprocess}
+  HA-SARSA(λ): {backend: inprocess}

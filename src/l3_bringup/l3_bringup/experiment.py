@@ -107,6 +107,7 @@ class Experiment:
     def target_job(self, label: str) -> LearningJob:
         s = self.settings
         algo = copy.deepcopy(s["algorithms"][label] or {})
+        algo.pop("backend", None)
         construction = algo.pop("case_base", {}).get("construction", s["casebase"]["construction"])
         job = deep_merge(self._job_dict("target", 1), algo)
         heuristic = job.setdefault("heuristic", {"type": "none"})

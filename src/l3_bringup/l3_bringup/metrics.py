@@ -15,6 +15,8 @@ All inputs are per-trial learning curves ``returns`` of shape (trials, episodes)
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 from scipy import stats
 
@@ -42,8 +44,15 @@ def total_reward(returns: np.ndarray) -> float:
 
 
 def t_test(a: np.ndarray, b: np.ndarray, confidence: float = 0.99) -> tuple[np.ndarray, float]:
-    """|T| per episode of two sets of curves and the two-sided critical value."""
-    t, _ = stats.ttest_ind(a, b, axis=0)
+    """|T| per episode of two sets of curves and the two-sided critical value.
+
+    Episodes where both samples are constant (e.g. every trial capped) give T = 0.
+    """
+    constant = (a.std(axis=0) == 0) & (b.std(axis=0) == 0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        t, _ = stats.ttest_ind(a, b, axis=0)
+    t = np.where(constant, 0.0, t)
     df = a.shape[0] + b.shape[0] - 2
     return np.abs(np.nan_to_num(t)), float(stats.t.ppf(0.5 + confidence / 2, df))
 

@@ -125,3 +125,45 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         + "\n".join(f"- {k}: {v:.2f}" for k, v in outputs.timings.items()) + "\n"
     )
     return doc
+
+
+def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: bool = True) -> RunOutputs:
+    """The stages through the node graph (``client``: a connected ``GraphClient``).
+
+    Target learners whose settings say ``backend: inprocess`` run on the cores instead
+    (the graph == batch test shows both give identical episodes; the graph's per-tick cost
+    makes long no-transfer baselines slow there).
+    """
+    from l3_bringup import inprocess
+    from l3_bringup.graph import curves_of
+    from l3_bringup.progress import EpisodeProgress
+
+    s = exp.settings
+    timings = {}
+    t0 = time.perf_counter()
+    job = exp.source_job(exp.constructions())
+    with EpisodeProgress(f"source {job.domain} (graph)", job.trials * job.episodes, enabled=progress) as bar:
+        source = client.run_job(exp.name, "source", job, progress=bar.advance)
+    case_bases = {b.construction: client.case_base(b.name) for b in job.build_cases}
+    timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    mapping_msg = client.learn_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2)
+    mapping = {t: mapping_msg.source_actions[i] for t, i in zip(mapping_msg.target_actions, mapping_msg.target_to_source,
+                                                                strict=True)}
+    timings["mapping_s"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    returns = {}
+    local = [label for label in exp.labels if (s["algorithms"][label] or {}).get("backend") == "inprocess"]
+    if local:
+        jobs = [exp.target_job(label) for label in local]
+        for label, curves in inprocess.run_targets(jobs, case_bases, np.asarray(mapping_msg.target_to_source),
+                                                   workers=workers, progress=progress).items():
+            returns[label] = curves.returns
+    for label in exp.labels:
+        if label in local:
+            continue
+        job = exp.target_job(label)
+        with EpisodeProgress(f"{label} (graph)", job.trials * job.episodes, enabled=progress) as bar:
+            returns[label] = curves_of(client.run_job(exp.name, "target", job, progress=bar.advance)).returns
+    timings["target_learning_s"] = time.perf_counter() - t0
+    return RunOutputs(curves_of(source).returns, case_bases, mapping, {k: returns[k] for k in exp.labels}, timings)

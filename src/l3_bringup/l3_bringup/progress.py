@@ -19,6 +19,9 @@ class EpisodeProgress:
         if len(batch.returns):
             self._bar.set_postfix(last_return=f"{float(batch.returns.mean()):.0f}", refresh=False)
 
+    def advance(self, episodes: int) -> None:
+        self._bar.update(episodes)
+
     def __enter__(self) -> EpisodeProgress:
         return self
 

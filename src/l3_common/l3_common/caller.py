@@ -18,7 +18,9 @@ from l3_common.service import PeerUnavailable, RemoteError
 
 class ServiceCaller:
     def __init__(self, name: str, *, namespace: str = "", context=None, timeout_s: float = 30.0):
-        self.node = Node(name, namespace=namespace, context=context)
+        # use_global_arguments=False: a process-wide `-r __ns:=...` remap (ros2 run, launch) must
+        # not move this helper node into the host node's namespace.
+        self.node = Node(name, namespace=namespace, context=context, use_global_arguments=False)
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.timeout_s = timeout_s

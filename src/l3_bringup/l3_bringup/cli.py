@@ -1,0 +1,258 @@
+"""``l3``: the project's command line.
+
+    l3 demo                         the three L3 stages through the node graph (small default)
+    l3 run CONFIG [--backend B]     an experiment, in-process (default) or through the graph
+    l3 reproduce table1|table2|fig5|fig6 [--config C] [--trials N] [--episodes E]
+    l3 casebase describe|list|query ...   calls to a running case-base node
+    l3 mapper table|map ACTION      calls to a running mapper node
+    l3 nodes                        how to start each node here and on a full ROS install
+
+Every command that computes something prints progress, then its table, and as its last
+line the run folder.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+
+from l3_bringup.experiment import Experiment, load_experiment
+from l3_bringup.metrics import PAPER_TABLE2, format_table2
+
+NODE_TABLE = [
+    ("l3_sim", "sim_node", "simulator: reset/step services, state/action topics"),
+    ("l3_agent", "agent_node", "learner: control service, episode_stats/status topics"),
+    ("l3_casebase", "casebase_node", "case base: build/insert/query/list/describe/export/import"),
+    ("l3_mapper", "mapper_node", "Hebbian mapper: learn/map/get_table"),
+]
+
+
+def _overrides(args) -> dict:
+    over: dict = {}
+    if getattr(args, "trials", None):
+        over["trials"] = args.trials
+    if getattr(args, "episodes", None):
+        over["target"] = {"episodes": args.episodes}
+    if getattr(args, "seed", None) is not None:
+        over["seed"] = args.seed
+    return over
+
+
+def cmd_demo(args) -> int:
+    import rclpy
+
+    from l3_bringup.graph import GraphClient, launch_graph
+    from l3_bringup.pipeline import new_run_dir, run_graph, write_run
+
+    exp = Experiment(load_experiment(args.config, _overrides(args)))
+    run_dir = new_run_dir(f"{exp.name}-demo", args.runs_dir)
+    namespace = f"l3demo{os.getpid()}"
+    print(f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')} "
+          f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')}", flush=True)
+    rclpy.init()
+    try:
+        with launch_graph(namespace, run_dir / "logs") as graph:
+            print(f"started {len(graph.processes)} node processes under /{namespace} "
+                  f"(pids {[p.pid for p in graph.processes]})", flush=True)
+            client = GraphClient(namespace)
+            try:
+                for name in client.wait_for_graph():
+                    print(f"  discovered {name}", flush=True)
+                _one_call_each(client)
+                outputs = run_graph(exp, client, workers=args.workers)
+            finally:
+                client.destroy()
+        doc = write_run(exp, outputs, run_dir, backend="graph")
+    finally:
+        rclpy.try_shutdown()
+    print(format_table2(doc["algorithms"], PAPER_TABLE2))
+    print(f"mapping: {doc['mapping']}")
+    print(f"plots: {run_dir / 'plots'}")
+    print(run_dir)
+    return 0
+
+
+def _one_call_each(client) -> None:
+    from l3_msgs.srv import DescribeCaseBase, ExperimentControl, GetMappingTable, ResetDomain
+
+    reset = client.caller.call(ResetDomain, client.service("source", "reset"), ResetDomain.Request(seed=-1))
+    print(f"  source sim answers reset: {reset.domain} state {list(reset.state_names)}")
+    reset = client.caller.call(ResetDomain, client.service("target", "reset"),
+                               ResetDomain.Request(domain="mountain_car_3d", seed=-1))
+    print(f"  target sim answers reset: {reset.domain} state {list(reset.state_names)}")
+    described = client.caller.call(DescribeCaseBase, client.service("casebase", "describe"), DescribeCaseBase.Request())
+    print(f"  casebase answers describe: {len(described.case_bases)} case bases stored")
+    table = client.caller.call(GetMappingTable, client.service("mapper", "get_table"), GetMappingTable.Request(),
+                               check=False)
+    print(f"  mapper answers get_table: status {table.status.code} ({table.status.message or 'ok'})")
+    status = client.caller.call(ExperimentControl, client.service("agent", "control"),
+                                ExperimentControl.Request(command=ExperimentControl.Request.STATUS))
+    print(f"  agent answers control STATUS: {status.state}", flush=True)
+
+
+def cmd_run(args) -> int:
+    from l3_bringup.pipeline import new_run_dir, run_inprocess, write_run
+
+    exp = Experiment(load_experiment(args.config, _overrides(args)))
+    if args.backend == "graph":
+        return cmd_demo(args)
+    run_dir = new_run_dir(exp.name, args.runs_dir)
+    outputs = run_inprocess(exp, workers=args.workers)
+    doc = write_run(exp, outputs, run_dir, backend="inprocess")
+    print(format_table2(doc["algorithms"], PAPER_TABLE2))
+    print(run_dir)
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from l3_bringup import reproduce
+
+    over = _overrides(args)
+    if args.what == "table1":
+        print(reproduce.table1(args.config, seeds=args.seeds, overrides=over))
+    else:
+        print(reproduce.COMMANDS[args.what](args.config, overrides=over, workers=args.workers))
+    return 0
+
+
+def _caller():
+    import rclpy
+
+    from l3_common.caller import ServiceCaller
+
+    rclpy.init()
+    return ServiceCaller("l3_cli", timeout_s=10.0)
+
+
+def cmd_casebase(args) -> int:
+    import numpy as np
+
+    from l3_msgs.srv import DescribeCaseBase, ListCases, QueryCases
+
+    caller = _caller()
+    base = f"/{args.ns.strip('/')}/casebase" if args.ns.strip("/") else "/casebase"
+    try:
+        if args.action == "describe":
+            r = caller.call(DescribeCaseBase, f"{base}/describe", DescribeCaseBase.Request(name=args.name))
+            for cb in r.case_bases:
+                print(f"{cb.name}: {cb.num_cases} cases, {cb.construction}, from {cb.source_domain}, "
+                      f"state {list(cb.state_names)}, actions {list(cb.action_names)}")
+        elif args.action == "list":
+            r = caller.call(ListCases, f"{base}/list", ListCases.Request(name=args.name, limit=args.limit))
+            print(f"{r.total} cases")
+            for c in r.cases:
+                print(f"P={list(np.round(c.problem, 6))} A={c.action_name} R={c.expected_return:.3f}")
+        else:
+            problems = np.array([[float(v) for v in row.split(",")] for row in args.state])
+            request = QueryCases.Request(name=args.name, dimension=problems.shape[1], problems=problems.ravel().tolist(),
+                                         similarity=args.similarity, threshold=math.nan if args.threshold is None
+                                         else args.threshold)
+            if args.projection:
+                rows = [[int(v) for v in p.split(",")] for p in args.projection]
+                request.projection = [v for row in rows for v in row]
+                request.projection_width = len(rows[0])
+            r = caller.call(QueryCases, f"{base}/query", request)
+            for k, index in enumerate(r.case_index):
+                print(json.dumps({"problem": problems[k].tolist(), "case": int(index), "action": int(r.action[k]),
+                                  "expected_return": r.expected_return[k], "score": r.score[k],
+                                  "projection": int(r.projection_index[k])}))
+    finally:
+        caller.destroy()
+    return 0
+
+
+def cmd_mapper(args) -> int:
+    from l3_msgs.srv import GetMappingTable, MapAction
+
+    caller = _caller()
+    base = f"/{args.ns.strip('/')}/mapper" if args.ns.strip("/") else "/mapper"
+    try:
+        if args.action == "table":
+            m = caller.call(GetMappingTable, f"{base}/get_table", GetMappingTable.Request()).mapping
+            for t, s in zip(m.target_actions, m.target_to_source, strict=True):
+                print(f"{t} -> {m.source_actions[s]}")
+        else:
+            r = caller.call(MapAction, f"{base}/map", MapAction.Request(target_action=args.target_action))
+            print(r.source_action)
+    finally:
+        caller.destroy()
+    return 0
+
+
+def cmd_nodes(_args) -> int:
+    print("Start a node here (wheels venv; after `source tools/env.sh`):")
+    for pkg, exe, what in NODE_TABLE:
+        print(f"  install/{pkg}/lib/{pkg}/{exe} --ros-args -r __ns:=/l3/<name>   # {what}")
+    print("On a full ROS 2 Jazzy install:")
+    for pkg, exe, _ in NODE_TABLE:
+        print(f"  ros2 run {pkg} {exe} --ros-args -r __ns:=/l3/<name>")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="l3", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True)
+
+    def sized(q, config):
+        q.add_argument("--config", default=config, help="experiment YAML (path or packaged name)")
+        q.add_argument("--trials", type=int, help="override the number of trials")
+        q.add_argument("--episodes", type=int, help="override the number of target episodes")
+        q.add_argument("--seed", type=int, help="override the experiment seed")
+        q.add_argument("--workers", type=int, default=None, help="parallel processes (default: cores)")
+        q.add_argument("--runs-dir", default="runs", type=__import__("pathlib").Path)
+
+    q = sub.add_parser("demo", help="the L3 pipeline through the node graph (small)")
+    sized(q, "demo")
+    q.set_defaults(func=cmd_demo)
+    q = sub.add_parser("run", help="run an experiment")
+    sized(q, "mountain_car")
+    q.add_argument("config_file", nargs="?", help="experiment YAML (overrides --config)")
+    q.add_argument("--backend", choices=("inprocess", "graph"), default="inprocess")
+    q.set_defaults(func=lambda a: cmd_run(_with_config(a)))
+    q = sub.add_parser("reproduce", help="reproduce a table/figure of the paper (full size)")
+    q.add_argument("what", choices=("table1", "table2", "fig5", "fig6"))
+    sized(q, "mountain_car")
+    q.add_argument("--seeds", type=int, default=10, help="table1: number of mapping seeds")
+    q.set_defaults(func=cmd_reproduce)
+    q = sub.add_parser("casebase", help="call a running case-base node")
+    q.add_argument("action", choices=("describe", "list", "query"))
+    q.add_argument("--ns", default="l3", help="graph namespace (the node is <ns>/casebase)")
+    q.add_argument("--name", default="", help="case base")
+    q.add_argument("--limit", type=int, default=20)
+    q.add_argument("--state", action="append", default=[], help="query: comma-separated problem; repeatable")
+    q.add_argument("--projection", action="append", default=[], help="query: comma-separated indices; repeatable")
+    q.add_argument("--similarity", default="")
+    q.add_argument("--threshold", type=float, default=None)
+    q.set_defaults(func=cmd_casebase)
+    q = sub.add_parser("mapper", help="call a running mapper node")
+    q.add_argument("action", choices=("table", "map"))
+    q.add_argument("target_action", nargs="?", default="")
+    q.add_argument("--ns", default="l3")
+    q.set_defaults(func=cmd_mapper)
+    q = sub.add_parser("nodes", help="how to start each node")
+    q.set_defaults(func=cmd_nodes)
+    return p
+
+
+def _with_config(args):
+    if args.config_file:
+        args.config = args.config_file
+    return args
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (FileNotFoundError, ValueError, KeyError) as exc:
+        print(f"l3: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

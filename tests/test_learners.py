@@ -1,0 +1,198 @@
+"""The numba TD learners against a plain-Python reference, goldens, and determinism.
+
+The reference below re-implements Sutton's linear SARSA(lambda) / Q-learning / Watkins
+Q(lambda) step with dense traces and the HARL action choice (Eq. 3); it shares only the
+random stream with the kernel, so equality checks the sparse-trace bookkeeping, the fused
+decay, the heuristic and every algorithm switch.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from l3_agent.core.heuristics import StateRuleHeuristic, mountain_car_3d_velocity_rules
+from l3_agent.core.rng import next_uniform, seed_streams
+from l3_agent.core.runner import run_learning
+from l3_agent.core.schedule import HeuristicSchedule
+from l3_agent.core.td import TDAgent, TDSettings
+from l3_agent.core.tile_coding import TileCoderSpec, features
+from l3_sim.core import make_domain
+
+SPEC2 = TileCoderSpec(10, 10000, (0.2125, 0.0175), 3)
+SPEC3 = TileCoderSpec(16, 102400, (0.2125, 0.0175, 0.2125, 0.0175), 5, input_order=(0, 2, 1, 3))
+
+
+class Reference:
+    def __init__(self, spec, settings, n, seed):
+        self.spec, self.s = spec, settings
+        self.theta = np.zeros((n, spec.memory_size))
+        self.e = [dict() for _ in range(n)]
+        self.floor = [settings.trace_floor] * n
+        self.rng = seed_streams(seed, n)
+        self.actions = np.zeros(n, dtype=np.int64)
+        self.feats = np.zeros((n, spec.num_actions, spec.num_tilings), dtype=np.int64)
+
+    def q(self, i):
+        return np.array([sum(self.theta[i, f] for f in self.feats[i, a]) for a in range(self.spec.num_actions)])
+
+    def choose(self, i, q, mask, kind, eta, xi):
+        if self.s.epsilon > 0 and next_uniform(self.rng, i) < self.s.epsilon:
+            return int(next_uniform(self.rng, i) * len(q))
+        scores = q + np.where(mask, xi * (eta if kind == "constant" else q.max() - q + eta), 0.0)
+        best, ties = 0, 1
+        for a in range(1, len(q)):
+            if scores[a] > scores[best]:
+                best, ties = a, 1
+            elif scores[a] == scores[best]:
+                ties += 1
+                if next_uniform(self.rng, i) * ties < 1.0:
+                    best = a
+        return best
+
+    def start(self, which, states, mask, kind, xi, eta):
+        for i in np.flatnonzero(which):
+            self.e[i].clear()
+            self.feats[i] = features(self.spec, states[i : i + 1])[0]
+            self.actions[i] = self.choose(i, self.q(i), mask[i], kind, eta[i], xi[i])
+        return self.actions.copy()
+
+    def step(self, active, rewards, terminated, states, mask, kind, xi, eta):
+        s = self.s
+        lam = 0.0 if s.algorithm in ("sarsa", "q_learning") else s.lam
+        for i in np.flatnonzero(active):
+            e, a = self.e[i], self.actions[i]
+            for b in range(self.spec.num_actions):
+                if b != a:
+                    for f in self.feats[i, b]:
+                        e.pop(int(f), None)
+            for f in self.feats[i, a]:
+                f = int(f)
+                if f not in e:
+                    while len(e) >= s.max_traces:
+                        self.floor[i] *= 1.1
+                        for g in [g for g, v in e.items() if v < self.floor[i]]:
+                            del e[g]
+                e[f] = 1.0
+            delta = rewards[i] - self.q(i)[a]
+            self.feats[i] = features(self.spec, states[i : i + 1])[0]
+            q = self.q(i)
+            nxt, greedy = a, True
+            if not terminated[i]:
+                nxt = self.choose(i, q, mask[i], kind, eta[i], xi[i])
+                greedy = q[nxt] == q.max()
+                delta += s.gamma * (q[nxt] if s.algorithm in ("sarsa_lambda", "sarsa") else q.max())
+            step = s.alpha / self.spec.num_tilings * delta
+            for f in list(e):
+                self.theta[i, f] += step * e[f]
+                e[f] *= s.gamma * lam
+                if e[f] < self.floor[i]:
+                    del e[f]
+            if s.algorithm == "q_lambda" and not greedy:
+                e.clear()
+            self.actions[i] = nxt
+        return self.actions.copy()
+
+
+def drive(agent, env_name, episodes, heuristic=None, **env_options):
+    """run_learning's loop, written against either learner (start/step/actions)."""
+    env = make_domain(env_name, agent_trials(agent), seed=0, **env_options)
+    n = agent_trials(agent)
+    xi, eta = np.ones(n), np.ones(n)
+    kind = heuristic.kind if heuristic else "advantage"
+
+    def mask(states):
+        return heuristic.mask(states) if heuristic else np.zeros((n, agent.spec.num_actions), dtype=bool)
+
+    states = env.reset().states
+    agent.start(np.ones(n, dtype=bool), states, mask(states), kind, xi, eta)
+    done = np.zeros(n, dtype=np.int64)
+    lengths = []
+    while (done < episodes).any():
+        active = done < episodes
+        r = env.step(np.where(active, agent.actions, -1))
+        agent.step(active, r.rewards, r.terminated, r.final_states, mask(r.final_states), kind, xi, eta)
+        ended = active & (r.terminated | r.truncated)
+        if ended.any():
+            done[ended] += 1
+            lengths.append(int(ended.sum()))
+            agent.start(ended & (done < episodes), r.states, mask(r.states), kind, xi, eta)
+    return agent
+
+
+def agent_trials(agent):
+    return agent.theta.shape[0]
+
+
+@pytest.mark.parametrize("algorithm", ["sarsa_lambda", "sarsa", "q_learning", "q_lambda"])
+@pytest.mark.parametrize("epsilon", [0.0, 0.1])
+def test_kernel_equals_reference_2d(algorithm, epsilon):
+    settings = TDSettings(algorithm=algorithm, alpha=0.5, lam=0.9, epsilon=epsilon, max_traces=60)
+    fast = drive(TDAgent(SPEC2, settings, 2, seed=4), "mountain_car_2d", 3, max_steps=400)
+    slow = drive(Reference(SPEC2, settings, 2, seed=4), "mountain_car_2d", 3, max_steps=400)
+    np.testing.assert_array_equal(fast.theta, slow.theta)
+    assert np.abs(fast.theta).sum() > 0
+
+
+def test_kernel_equals_reference_3d_with_heuristic():
+    settings = TDSettings(alpha=0.2, lam=0.95)
+    heuristic = StateRuleHeuristic(mountain_car_3d_velocity_rules(), 5, "advantage")
+    fast = drive(TDAgent(SPEC3, settings, 2, seed=1), "mountain_car_3d", 2, heuristic, max_steps=300)
+    slow = drive(Reference(SPEC3, settings, 2, seed=1), "mountain_car_3d", 2, heuristic, max_steps=300)
+    np.testing.assert_array_equal(fast.theta, slow.theta)
+
+
+def mc2d_curves(algorithm, seed=0, trials=2, episodes=8):
+    env = make_domain("mountain_car_2d", trials, seed=seed)
+    agent = TDAgent(SPEC2, TDSettings(algorithm=algorithm, alpha=0.5, lam=0.9), trials, seed=seed)
+    return run_learning(env, agent, episodes)
+
+
+# Golden episode lengths in tests/golden/mc2d_lengths.json: MC2D, Sutton's parameters, seed 0,
+# 2 trials x 8 episodes, recorded from this implementation once it matched the reference above;
+# they pin the hash table, the seeding and the tie-breaking stream against silent changes.
+@pytest.mark.parametrize("algorithm", ["sarsa_lambda", "sarsa", "q_learning", "q_lambda"])
+def test_golden_episode_lengths(algorithm, golden_lengths):
+    steps = mc2d_curves(algorithm).steps
+    assert steps.tolist() == golden_lengths[algorithm]
+
+
+@pytest.fixture(scope="module")
+def golden_lengths():
+    import json
+    from pathlib import Path
+
+    return json.loads((Path(__file__).parent / "golden" / "mc2d_lengths.json").read_text())
+
+
+def test_same_seed_same_results_and_trials_are_independent():
+    a, b = mc2d_curves("sarsa_lambda", seed=3), mc2d_curves("sarsa_lambda", seed=3)
+    np.testing.assert_array_equal(a.returns, b.returns)
+    assert not np.array_equal(a.returns, mc2d_curves("sarsa_lambda", seed=4).returns)
+
+
+def test_sarsa_lambda_learns_mountain_car_2d():
+    curves = mc2d_curves("sarsa_lambda", trials=3, episodes=60)
+    assert curves.returns[:, 0].mean() < -700  # first episode: a long random walk
+    assert curves.returns[:, -10:].mean() > -200  # Sutton & Barto: near-optimal in ~100 episodes
+
+
+def test_heuristic_schedule_kill_switch_and_cutoff():
+    env = make_domain("mountain_car_3d", 2, max_steps=50)
+    agent = TDAgent(SPEC3, TDSettings(), 2, seed=0)
+    heuristic = StateRuleHeuristic(mountain_car_3d_velocity_rules(), 5, "constant")
+    schedule = HeuristicSchedule(xi=1.0, xi_decay=0.5, eta=100.0, kill_switch_bad_episodes=2, bad_return=-50)
+    curves = run_learning(env, agent, 4, heuristic, schedule)
+    assert curves.xi[0].tolist() == [1.0, 0.5, 0.25, 0.125]
+    assert (curves.heuristic_fraction[:, :2] > 0).all()  # heuristic on for the first two (capped) episodes
+    assert (curves.heuristic_fraction[:, 2:] == 0).all()  # then switched off
+
+
+def test_agent_rejects_bad_states():
+    agent = TDAgent(SPEC2, TDSettings(), 2, seed=0)
+    ones = np.ones(2)
+    with pytest.raises(ValueError, match="shape"):
+        agent.start(np.ones(2, bool), np.zeros((2, 3)), None, "advantage", ones, ones)
+    with pytest.raises(ValueError, match="NaN"):
+        agent.start(np.ones(2, bool), np.array([[np.nan, 0.0], [0.0, 0.0]]), None, "advantage", ones, ones)
+    with pytest.raises(ValueError, match="unknown algorithm"):
+        TDSettings(algorithm="dqn")
