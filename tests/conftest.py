@@ -15,13 +15,14 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 @pytest.fixture(scope="session")
 def domain_id():
-    from ros_harness import isolated_domain_id, remove_shm, shm_files
+    from l3_common.shm import clean_stale_shm
+    from ros_harness import isolated_domain_id
 
-    before = shm_files()
+    clean_stale_shm()
     domain = isolated_domain_id()
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     yield domain
-    remove_shm(shm_files() - before)
+    clean_stale_shm()
 
 
 @pytest.fixture()

@@ -4,7 +4,7 @@
   file per id under /tmp), so parallel runs never cross-talk.
 * ``NodeSpinner`` spins in-process nodes of one rclpy Context in a background thread.
 * ``NodeProcess`` starts an installed node executable as a real process and stops it
-  (SIGINT, then SIGKILL), removing the Fast DDS shared-memory files the run left behind.
+  (SIGINT, then SIGKILL); ``l3_common.shm.clean_stale_shm`` then removes what it left.
 * ``wait_until`` polls a condition with a deadline instead of sleeping a fixed time.
 """
 
@@ -21,8 +21,6 @@ from pathlib import Path
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import MultiThreadedExecutor
-
-SHM = Path("/dev/shm")
 
 
 def wait_until(predicate, timeout_s: float = 20.0, interval_s: float = 0.02, message: str = "condition"):
@@ -75,20 +73,6 @@ class NodeSpinner:
         for node in self.nodes:
             node.destroy_node()
         self._thread.join(timeout=5.0)
-
-
-def shm_files() -> set[str]:
-    if not SHM.is_dir():
-        return set()
-    return {p.name for p in SHM.iterdir() if "fastrtps" in p.name or "fast_datasharing" in p.name}
-
-
-def remove_shm(names: set[str]) -> None:
-    for name in names:
-        try:
-            (SHM / name).unlink()
-        except OSError:
-            pass
 
 
 def executable(package: str, name: str) -> str:

@@ -3,8 +3,8 @@
 ``launch_graph`` starts the simulator (source and target), case-base, mapper and agent node
 executables in one namespace; ``GraphClient`` drives them (agent ``control``, mapper
 ``learn``, case-base ``list``) and ``run_graph`` runs an experiment's stages through them.
-Processes are stopped with SIGINT (then SIGKILL) and the Fast DDS shared-memory files they
-left behind are removed.
+Processes are stopped with SIGINT (then SIGKILL) and the Fast DDS shared-memory files that no
+living process owns are removed.
 """
 
 from __future__ import annotations
@@ -25,6 +25,7 @@ from l3_agent.core.runner import LearningCurves
 from l3_casebase.core import CaseBase
 from l3_common.caller import ServiceCaller
 from l3_common.service import PeerUnavailable
+from l3_common.shm import clean_stale_shm
 from l3_msgs.srv import DescribeCaseBase, ExperimentControl, LearnMapping, ListCases
 
 NODES = (  # (package, executable, namespace below the graph's, node name)
@@ -34,7 +35,6 @@ NODES = (  # (package, executable, namespace below the graph's, node name)
     ("l3_mapper", "mapper_node", "mapper", "mapper"),
     ("l3_agent", "agent_node", "agent", "agent"),
 )
-SHM = Path("/dev/shm")
 
 
 def _executable(package: str, name: str) -> str:
@@ -46,16 +46,11 @@ def _executable(package: str, name: str) -> str:
     return str(path)
 
 
-def _shm_files() -> set[str]:
-    return {p.name for p in SHM.iterdir() if "fastrtps" in p.name} if SHM.is_dir() else set()
-
-
 @dataclass
 class Graph:
     namespace: str
     processes: list[subprocess.Popen] = field(default_factory=list)
     logs: list = field(default_factory=list)
-    shm_before: set[str] = field(default_factory=set)
 
     def stop(self, timeout_s: float = 10.0) -> None:
         for proc in self.processes:
@@ -70,11 +65,7 @@ class Graph:
                 proc.wait()
         for log in self.logs:
             log.close()
-        for name in _shm_files() - self.shm_before:
-            try:
-                (SHM / name).unlink()
-            except OSError:
-                pass
+        clean_stale_shm()
 
     def __enter__(self) -> Graph:
         return self
@@ -86,7 +77,8 @@ class Graph:
 def launch_graph(namespace: str, log_dir: Path, *, parameters: dict[str, dict] | None = None) -> Graph:
     """Start every L3 node as a process under ``/<namespace>``; logs go to ``log_dir``."""
     log_dir.mkdir(parents=True, exist_ok=True)
-    graph = Graph(namespace=namespace, shm_before=_shm_files())
+    clean_stale_shm()
+    graph = Graph(namespace=namespace)
     try:
         for package, exe, sub, node in NODES:
             args = [_executable(package, exe), "--ros-args", "-r", f"__ns:=/{namespace}/{sub}", "-r", f"__node:={node}"]

@@ -1,0 +1,117 @@
+"""Case-base constructions, retrieval against brute force, storage round trips, errors."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+from l3_casebase.core import CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
+
+NAMES = dict(source_domain="mountain_car_2d", state_names=("x", "x_dot"), action_names=("left", "neutral", "right"))
+
+
+def samples(n, seed=0):
+    rng = np.random.default_rng(seed)
+    return rng.uniform([-1.2, -0.07], [0.6, 0.07], (n, 2)), rng.normal(size=(n, 3))
+
+
+def test_argmax_argmin_nonworst_bestq():
+    states, values = samples(500 * 1000)
+    amax = build_case_base(name="a", construction="argmax", num_cases=500, states=states, values=values, **NAMES)
+    assert amax.actions.tolist() == values[:500].argmax(1).tolist()
+    np.testing.assert_array_equal(amax.expected_returns, values[:500].max(1))
+    amin = build_case_base(name="b", construction="argmin", num_cases=500, states=states, values=values, **NAMES)
+    assert amin.actions.tolist() == values[:500].argmin(1).tolist()
+    nw = build_case_base(name="c", construction="non_worst", num_cases=500, states=states, values=values, seed=3,
+                         **NAMES)
+    rows = [int(np.flatnonzero((states == p).all(1))[0]) for p in nw.problems[:50]]
+    assert all(values[r].argmin() != a for r, a in zip(rows, nw.actions, strict=False))
+    best = build_case_base(name="d", construction="best_q", num_cases=500, states=states, values=values, **NAMES)
+    assert best.expected_returns.min() >= np.sort(values.max(1))[-500]
+    code = build_case_base(name="e", construction="best_q", num_cases=500, states=states, values=values,
+                           best_q_variant="code", **NAMES)
+    assert code.expected_returns[0] == values[:500].max()
+
+
+def brute_force(cb, problems, projections, similarity, threshold):
+    best = []
+    for p in problems:
+        scored = []
+        for k, cols in enumerate(projections):
+            for i in range(len(cb)):
+                d = cb.problems[i] - p[cols]
+                if similarity == "manhattan":
+                    s = np.abs(d).sum()
+                elif similarity == "euclidean":
+                    s = np.sqrt((d * d).sum())
+                else:
+                    s = 0.0 if (np.abs(d) > cb.scopes[i]).any() else np.exp(-((d / cb.scopes[i]) ** 2).sum())
+                scored.append((s, k, i))
+        key = (lambda t: (-t[0], t[1], t[2])) if similarity == "gaussian" else (lambda t: (t[0], t[1], t[2]))
+        s, k, i = min(scored, key=key)
+        ok = (s >= threshold and s > 0) if similarity == "gaussian" else s <= threshold
+        best.append((i if ok else -1, k))
+    return best
+
+
+@pytest.mark.parametrize(("similarity", "threshold"), [("manhattan", 0.03), ("euclidean", 0.02), ("gaussian", 0.9)])
+def test_retrieval_equals_brute_force(similarity, threshold):
+    states, values = samples(60, seed=1)
+    cb = build_case_base(name="a", construction="argmax", num_cases=60, states=states, values=values,
+                         scopes=np.array([0.3, 0.03]), **NAMES)
+    rng = np.random.default_rng(2)
+    problems = rng.uniform([-1.2, -0.07] * 2, [0.6, 0.07] * 2, (40, 4))
+    projections = np.array([[0, 1], [2, 3]])
+    got = retrieve(cb, problems, similarity=similarity, threshold=threshold, projections=projections)
+    expected = brute_force(cb, problems, projections, similarity, threshold)
+    assert got.case_index.tolist() == [i for i, _ in expected]
+    assert got.projection_index.tolist() == [k for _, k in expected]
+    assert 0 < got.found.sum() < len(problems)  # the threshold matters in this sample
+
+
+def test_eq11_picks_the_nearer_axis():
+    cb = CaseBase("a", problems=[[-0.5, 0.0], [0.3, 0.05]], actions=[0, 2], expected_returns=[-1, -2], **NAMES)
+    r = retrieve(cb, np.array([[0.31, 0.05, -0.52, 0.01]]), projections=np.array([[0, 1], [2, 3]]), threshold=0.1)
+    assert (r.case_index[0], r.projection_index[0], r.action[0]) == (1, 0, 2)
+
+
+def test_store_and_files_round_trip(tmp_path):
+    states, values = samples(30)
+    cb = build_case_base(name="mc", construction="argmax", num_cases=30, states=states, values=values, seed=1, **NAMES)
+    store = CaseStore(tmp_path / "cb.sqlite")
+    store.save(cb)
+    with pytest.raises(FileExistsError, match="already exists"):
+        store.save(cb)
+    store.close()
+    back = CaseStore(tmp_path / "cb.sqlite").load("mc")
+    for a, b in itertools.pairwise([cb, back]):
+        np.testing.assert_array_equal(a.problems, b.problems)
+        assert a.actions.tolist() == b.actions.tolist() and a.metadata == b.metadata
+    for fmt in ("csv", "json"):
+        path = export_file(cb, tmp_path / f"cb.{fmt}")
+        again = import_file(path, action_names=NAMES["action_names"])
+        np.testing.assert_array_equal(again.problems, cb.problems)
+        np.testing.assert_array_equal(again.expected_returns, cb.expected_returns)
+        assert again.actions.tolist() == cb.actions.tolist()
+
+
+def test_errors_are_named(tmp_path):
+    states, values = samples(10)
+    with pytest.raises(ValueError, match="unknown construction"):
+        build_case_base(name="a", construction="best", num_cases=5, states=states, values=values, **NAMES)
+    with pytest.raises(ValueError, match="needs 5000 samples"):
+        build_case_base(name="a", construction="best_q", num_cases=5, states=states, values=values, **NAMES)
+    with pytest.raises(ValueError, match="finite"):
+        build_case_base(name="a", construction="argmax", num_cases=5, states=states,
+                        values=np.where(values > 1, np.nan, values), **NAMES)
+    with pytest.raises(KeyError, match="no case base 'x'"):
+        CaseStore(":memory:").load("x")
+    with pytest.raises(FileNotFoundError, match="missing.csv"):
+        import_file(tmp_path / "missing.csv")
+    (tmp_path / "bad.csv").write_text("x,x_dot,action,expected_return\n0.1,zz,left,1\n")
+    with pytest.raises(ValueError, match="malformed case row"):
+        import_file(tmp_path / "bad.csv")
+    cb = build_case_base(name="a", construction="argmax", num_cases=5, states=states, values=values, **NAMES)
+    with pytest.raises(ValueError, match="give projections"):
+        retrieve(cb, np.zeros((1, 4)))

@@ -1,0 +1,69 @@
+"""Every node advertises exactly the topics, services and parameters its docstring lists."""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+
+pytestmark = pytest.mark.ros
+rclpy = pytest.importorskip("rclpy")
+
+from ros_harness import wait_until  # noqa: E402
+
+BUILTIN_SERVICES = {"describe_parameters", "get_parameter_types", "get_parameters", "get_type_description",
+                    "list_parameters", "set_parameters", "set_parameters_atomically"}
+ENTRY = re.compile(r"^    (\w+) \(([^)]+)\)")
+
+
+def documented(doc: str) -> dict[str, dict[str, str]]:
+    """Section name -> {entry name: type} from 'Services:', 'Topics ...:', 'Parameters:' blocks."""
+    sections: dict[str, dict[str, str]] = {"Services": {}, "Topics": {}, "Parameters": {}}
+    current = None
+    for line in doc.splitlines():
+        head = next((s for s in sections if line.startswith(s)), None)
+        if head:
+            current = head
+            continue
+        if line and not line.startswith(" "):
+            current = None
+        match = ENTRY.match(line)
+        if current and match:
+            sections[current][match.group(1)] = match.group(2).split(",")[0]
+    return sections
+
+
+def node_classes():
+    from l3_agent.node import AgentNode
+    from l3_casebase.node import CaseBaseNode
+    from l3_mapper.node import MapperNode
+    from l3_sim.node import SimNode
+
+    return [SimNode, AgentNode, CaseBaseNode, MapperNode]
+
+
+@pytest.mark.parametrize("cls", node_classes(), ids=lambda c: c.__name__)
+def test_node_interfaces_match_docstring(graph, cls):
+    import sys
+
+    doc = sys.modules[cls.__module__].__doc__
+    want = documented(doc)
+    node = graph.add(cls, "/doc")
+    name, ns = node.get_name(), node.get_namespace()
+
+    def services():
+        found = node.get_service_names_and_types_by_node(name, ns)
+        return {n.rsplit("/", 1)[1]: t[0] for n, t in found if n.rsplit("/", 1)[1] not in BUILTIN_SERVICES}
+
+    got_services = wait_until(lambda: services() if len(services()) >= len(want["Services"]) else None, 10,
+                              message=f"{cls.__name__} services")
+    assert got_services == want["Services"]
+    publishers = {n.rsplit("/", 1)[1]: t[0] for n, t in node.get_publisher_names_and_types_by_node(name, ns)
+                  if n not in ("/rosout", "/parameter_events")}
+    assert publishers == want["Topics"]
+    params = {p for p in node._parameters if p not in ("use_sim_time", "start_type_description_service")}
+    assert params == set(want["Parameters"])
+    kinds = {"string": str, "int": int, "double": float, "bool": bool, "int[]": list}
+    for p, kind in want["Parameters"].items():
+        value = node.get_parameter(p).value
+        assert isinstance(value, kinds[kind]) or (kind == "int[]" and hasattr(value, "__len__")), (p, value)
