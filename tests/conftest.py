@@ -15,8 +15,9 @@ os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
 @pytest.fixture(scope="session")
 def domain_id():
-    from l3_common.shm import clean_stale_shm
     from ros_harness import isolated_domain_id
+
+    from l3_common.shm import clean_stale_shm
 
     clean_stale_shm()
     domain = isolated_domain_id()

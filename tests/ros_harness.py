@@ -3,8 +3,8 @@
 * ``isolated_domain_id()`` picks a ROS domain no other test run on this host uses (a lock
   file per id under /tmp), so parallel runs never cross-talk.
 * ``NodeSpinner`` spins in-process nodes of one rclpy Context in a background thread.
-* ``NodeProcess`` starts an installed node executable as a real process and stops it
-  (SIGINT, then SIGKILL); ``l3_common.shm.clean_stale_shm`` then removes what it left.
+* real processes are started by ``l3_bringup.graph.launch_graph`` (the production path);
+  ``l3_common.shm.clean_stale_shm`` removes what killed ones left in /dev/shm.
 * ``wait_until`` polls a condition with a deadline instead of sleeping a fixed time.
 """
 
@@ -12,11 +12,8 @@ from __future__ import annotations
 
 import fcntl
 import os
-import signal
-import subprocess
 import threading
 import time
-from pathlib import Path
 
 import rclpy
 from rclpy.context import Context
@@ -73,36 +70,3 @@ class NodeSpinner:
         for node in self.nodes:
             node.destroy_node()
         self._thread.join(timeout=5.0)
-
-
-def executable(package: str, name: str) -> str:
-    from ament_index_python.packages import get_package_prefix
-
-    path = Path(get_package_prefix(package)) / "lib" / package / name
-    if not path.exists():
-        raise FileNotFoundError(f"{path} is not installed (run colcon build)")
-    return str(path)
-
-
-class NodeProcess:
-    """A node executable run as a real process in the test's domain."""
-
-    def __init__(self, package: str, exe: str, domain_id: int, *, namespace: str = "/",
-                 parameters: dict | None = None, log_dir: Path | None = None):
-        args = [executable(package, exe), "--ros-args", "-r", f"__ns:={namespace}"]
-        for key, value in (parameters or {}).items():
-            args += ["-p", f"{key}:={value}"]
-        env = dict(os.environ, ROS_DOMAIN_ID=str(domain_id), ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-        self.log = open((log_dir or Path("/tmp")) / f"{exe}-{namespace.strip('/').replace('/', '_') or 'root'}.log", "w")  # noqa: SIM115
-        self.proc = subprocess.Popen(args, env=env, stdout=self.log, stderr=subprocess.STDOUT, start_new_session=True)
-
-    def stop(self, timeout_s: float = 10.0) -> int:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGINT)
-            try:
-                self.proc.wait(timeout=timeout_s)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait()
-        self.log.close()
-        return self.proc.returncode

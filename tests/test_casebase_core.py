@@ -6,6 +6,7 @@ import itertools
 
 import numpy as np
 import pytest
+
 from l3_casebase.core import CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
 
 NAMES = dict(source_domain="mountain_car_2d", state_names=("x", "x_dot"), action_names=("left", "neutral", "right"))
@@ -23,14 +24,16 @@ def test_argmax_argmin_nonworst_bestq():
     np.testing.assert_array_equal(amax.expected_returns, values[:500].max(1))
     amin = build_case_base(name="b", construction="argmin", num_cases=500, states=states, values=values, **NAMES)
     assert amin.actions.tolist() == values[:500].argmin(1).tolist()
-    nw = build_case_base(name="c", construction="non_worst", num_cases=500, states=states, values=values, seed=3,
-                         **NAMES)
+    nw = build_case_base(
+        name="c", construction="non_worst", num_cases=500, states=states, values=values, seed=3, **NAMES
+    )
     rows = [int(np.flatnonzero((states == p).all(1))[0]) for p in nw.problems[:50]]
     assert all(values[r].argmin() != a for r, a in zip(rows, nw.actions, strict=False))
     best = build_case_base(name="d", construction="best_q", num_cases=500, states=states, values=values, **NAMES)
     assert best.expected_returns.min() >= np.sort(values.max(1))[-500]
-    code = build_case_base(name="e", construction="best_q", num_cases=500, states=states, values=values,
-                           best_q_variant="code", **NAMES)
+    code = build_case_base(
+        name="e", construction="best_q", num_cases=500, states=states, values=values, best_q_variant="code", **NAMES
+    )
     assert code.expected_returns[0] == values[:500].max()
 
 
@@ -58,8 +61,15 @@ def brute_force(cb, problems, projections, similarity, threshold):
 @pytest.mark.parametrize(("similarity", "threshold"), [("manhattan", 0.03), ("euclidean", 0.02), ("gaussian", 0.9)])
 def test_retrieval_equals_brute_force(similarity, threshold):
     states, values = samples(60, seed=1)
-    cb = build_case_base(name="a", construction="argmax", num_cases=60, states=states, values=values,
-                         scopes=np.array([0.3, 0.03]), **NAMES)
+    cb = build_case_base(
+        name="a",
+        construction="argmax",
+        num_cases=60,
+        states=states,
+        values=values,
+        scopes=np.array([0.3, 0.03]),
+        **NAMES,
+    )
     rng = np.random.default_rng(2)
     problems = rng.uniform([-1.2, -0.07] * 2, [0.6, 0.07] * 2, (40, 4))
     projections = np.array([[0, 1], [2, 3]])
@@ -103,11 +113,17 @@ def test_errors_are_named(tmp_path):
     with pytest.raises(ValueError, match="needs 5000 samples"):
         build_case_base(name="a", construction="best_q", num_cases=5, states=states, values=values, **NAMES)
     with pytest.raises(ValueError, match="finite"):
-        build_case_base(name="a", construction="argmax", num_cases=5, states=states,
-                        values=np.where(values > 1, np.nan, values), **NAMES)
+        build_case_base(
+            name="a",
+            construction="argmax",
+            num_cases=5,
+            states=states,
+            values=np.where(values > 1, np.nan, values),
+            **NAMES,
+        )
     with pytest.raises(KeyError, match="no case base 'x'"):
         CaseStore(":memory:").load("x")
-    with pytest.raises(FileNotFoundError, match="missing.csv"):
+    with pytest.raises(FileNotFoundError, match=r"missing\.csv"):
         import_file(tmp_path / "missing.csv")
     (tmp_path / "bad.csv").write_text("x,x_dot,action,expected_return\n0.1,zz,left,1\n")
     with pytest.raises(ValueError, match="malformed case row"):

@@ -13,13 +13,19 @@ rclpy = pytest.importorskip("rclpy")
 def small_experiment():
     from l3_bringup.experiment import Experiment, load_experiment
 
-    return Experiment(load_experiment("mountain_car", {
-        "trials": 3, "seed": 11,
-        "source": {"episodes": 6, "domain_options": {"max_steps": 1500}},
-        "casebase": {"num_cases": 60},
-        "mapping": {"iterations": 200_000, "parallel": 2000},
-        "target": {"episodes": 4, "domain_options": {"max_steps": 600}},
-    }))
+    return Experiment(
+        load_experiment(
+            "mountain_car",
+            {
+                "trials": 3,
+                "seed": 11,
+                "source": {"episodes": 6, "domain_options": {"max_steps": 1500}},
+                "casebase": {"num_cases": 60},
+                "mapping": {"iterations": 200_000, "parallel": 2000},
+                "target": {"episodes": 4, "domain_options": {"max_steps": 600}},
+            },
+        )
+    )
 
 
 @pytest.fixture()

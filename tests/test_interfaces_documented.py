@@ -11,8 +11,15 @@ rclpy = pytest.importorskip("rclpy")
 
 from ros_harness import wait_until  # noqa: E402
 
-BUILTIN_SERVICES = {"describe_parameters", "get_parameter_types", "get_parameters", "get_type_description",
-                    "list_parameters", "set_parameters", "set_parameters_atomically"}
+BUILTIN_SERVICES = {
+    "describe_parameters",
+    "get_parameter_types",
+    "get_parameters",
+    "get_type_description",
+    "list_parameters",
+    "set_parameters",
+    "set_parameters_atomically",
+}
 ENTRY = re.compile(r"^    (\w+) \(([^)]+)\)")
 
 
@@ -55,11 +62,15 @@ def test_node_interfaces_match_docstring(graph, cls):
         found = node.get_service_names_and_types_by_node(name, ns)
         return {n.rsplit("/", 1)[1]: t[0] for n, t in found if n.rsplit("/", 1)[1] not in BUILTIN_SERVICES}
 
-    got_services = wait_until(lambda: services() if len(services()) >= len(want["Services"]) else None, 10,
-                              message=f"{cls.__name__} services")
+    got_services = wait_until(
+        lambda: services() if len(services()) >= len(want["Services"]) else None, 10, message=f"{cls.__name__} services"
+    )
     assert got_services == want["Services"]
-    publishers = {n.rsplit("/", 1)[1]: t[0] for n, t in node.get_publisher_names_and_types_by_node(name, ns)
-                  if n not in ("/rosout", "/parameter_events")}
+    publishers = {
+        n.rsplit("/", 1)[1]: t[0]
+        for n, t in node.get_publisher_names_and_types_by_node(name, ns)
+        if n not in ("/rosout", "/parameter_events")
+    }
     assert publishers == want["Topics"]
     params = {p for p in node._parameters if p not in ("use_sim_time", "start_type_description_service")}
     assert params == set(want["Parameters"])

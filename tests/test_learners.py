@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from l3_agent.core.heuristics import StateRuleHeuristic, mountain_car_3d_velocity_rules
 from l3_agent.core.rng import next_uniform, seed_streams
 from l3_agent.core.runner import run_learning

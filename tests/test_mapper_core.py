@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from l3_mapper.core import HebbianSettings, VelocityChangeProbe, learn_mapping, read_out
 from l3_sim.core import make_domain
 

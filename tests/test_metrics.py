@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+
 from l3_bringup.metrics import t_test, time_to_threshold, trailing_mean, transfer_metrics
 
 

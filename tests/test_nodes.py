@@ -47,9 +47,7 @@ def test_sim_reset_and_step_match_the_core(graph, caller):
         np.testing.assert_array_equal(r.rewards, expected.rewards)
 
 
-@pytest.mark.parametrize(
-    ("actions", "needle"), [([0, 1], "expected 3 actions"), ([7, 0, 0], "out of range")]
-)
+@pytest.mark.parametrize(("actions", "needle"), [([0, 1], "expected 3 actions"), ([7, 0, 0], "out of range")])
 def test_sim_rejects_bad_actions_and_keeps_serving(graph, caller, actions, needle):
     from l3_sim.node import SimNode
 
@@ -67,10 +65,22 @@ def _build_request(name="cb", n=50, seed=0):
     rng = np.random.default_rng(seed)
     states = rng.uniform([-1.2, -0.07], [0.6, 0.07], (n, 2))
     values = rng.normal(size=(n, 3))
-    return BuildCaseBase.Request(
-        name=name, construction="argmax", num_cases=n, seed=1, source_domain="mountain_car_2d",
-        state_names=["x", "x_dot"], action_names=["left", "neutral", "right"], dimension=2,
-        sample_states=states.ravel().tolist(), sample_values=values.ravel().tolist()), states, values
+    return (
+        BuildCaseBase.Request(
+            name=name,
+            construction="argmax",
+            num_cases=n,
+            seed=1,
+            source_domain="mountain_car_2d",
+            state_names=["x", "x_dot"],
+            action_names=["left", "neutral", "right"],
+            dimension=2,
+            sample_states=states.ravel().tolist(),
+            sample_values=values.ravel().tolist(),
+        ),
+        states,
+        values,
+    )
 
 
 def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
@@ -83,12 +93,30 @@ def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
     info = caller.call(BuildCaseBase, "/t3/build", request).info
     assert (info.name, info.num_cases, info.construction) == ("cb", 50, "argmax")
     problems = np.array([[-0.5, 0.0, 0.1, 0.01], [0.3, -0.02, -1.0, 0.05]])
-    q = caller.call(QueryCases, "/t3/query", QueryCases.Request(
-        name="cb", dimension=4, problems=problems.ravel().tolist(), projection=[0, 1, 2, 3], projection_width=2,
-        similarity="manhattan", threshold=0.2))
-    core = build_case_base(name="cb", construction="argmax", num_cases=50, states=states, values=values,
-                           source_domain="mountain_car_2d", state_names=("x", "x_dot"),
-                           action_names=("left", "neutral", "right"), seed=1)
+    q = caller.call(
+        QueryCases,
+        "/t3/query",
+        QueryCases.Request(
+            name="cb",
+            dimension=4,
+            problems=problems.ravel().tolist(),
+            projection=[0, 1, 2, 3],
+            projection_width=2,
+            similarity="manhattan",
+            threshold=0.2,
+        ),
+    )
+    core = build_case_base(
+        name="cb",
+        construction="argmax",
+        num_cases=50,
+        states=states,
+        values=values,
+        source_domain="mountain_car_2d",
+        state_names=("x", "x_dot"),
+        action_names=("left", "neutral", "right"),
+        seed=1,
+    )
     expected = retrieve(core, problems, threshold=0.2, projections=np.array([[0, 1], [2, 3]]))
     assert list(q.case_index) == expected.case_index.tolist()
     assert list(q.projection_index) == expected.projection_index.tolist()
@@ -108,8 +136,12 @@ def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
 
     graph.add(CaseBaseNode, "t4")
     graph.spin()
-    missing = caller.call(QueryCases, "/t4/query", QueryCases.Request(name="nope", dimension=2, problems=[0.0, 0.0],
-                                                                      threshold=math.nan), check=False)
+    missing = caller.call(
+        QueryCases,
+        "/t4/query",
+        QueryCases.Request(name="nope", dimension=2, problems=[0.0, 0.0], threshold=math.nan),
+        check=False,
+    )
     assert missing.status.code == Status.NOT_FOUND and "nope" in missing.status.message
     request, _, _ = _build_request(n=10)
     request.sample_values = request.sample_values[:-1]
@@ -117,11 +149,19 @@ def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
     assert r.status.code == Status.INVALID_ARGUMENT and "sample_values" in r.status.message
     request, _, _ = _build_request(n=10)
     caller.call(BuildCaseBase, "/t4/build", request)
-    nan = caller.call(QueryCases, "/t4/query", QueryCases.Request(name="cb", dimension=2, problems=[math.nan, 0.0],
-                                                                  threshold=0.1), check=False)
+    nan = caller.call(
+        QueryCases,
+        "/t4/query",
+        QueryCases.Request(name="cb", dimension=2, problems=[math.nan, 0.0], threshold=0.1),
+        check=False,
+    )
     assert nan.status.code == Status.INVALID_ARGUMENT and "NaN" in nan.status.message
-    wrong = caller.call(QueryCases, "/t4/query", QueryCases.Request(name="cb", dimension=3, problems=[0.0] * 3,
-                                                                    threshold=0.1), check=False)
+    wrong = caller.call(
+        QueryCases,
+        "/t4/query",
+        QueryCases.Request(name="cb", dimension=3, problems=[0.0] * 3, threshold=0.1),
+        check=False,
+    )
     assert wrong.status.code == Status.INVALID_ARGUMENT
     gone = caller.call(CaseBaseFile, "/t4/import", CaseBaseFile.Request(path=str(tmp_path / "none.csv")), check=False)
     assert gone.status.code == Status.NOT_FOUND and "none.csv" in gone.status.message
@@ -142,11 +182,23 @@ def test_mapper_learns_table1_through_two_sim_nodes(graph, caller):
     graph.spin()
     early = caller.call(MapAction, "/t5/mapper/map", MapAction.Request(target_action="west"), check=False)
     assert early.status.code == Status.FAILED_PRECONDITION and "learn" in early.status.message
-    r = caller.call(LearnMapping, "/t5/mapper/learn", LearnMapping.Request(
-        source_domain="mountain_car_2d", target_domain="mountain_car_3d", iterations=500_000, learning_rate=math.nan,
-        bias=math.nan, parallel=5000, seed=3), timeout_s=120)
-    table = dict(zip(r.mapping.target_actions, (r.mapping.source_actions[i] for i in r.mapping.target_to_source),
-                     strict=True))
+    r = caller.call(
+        LearnMapping,
+        "/t5/mapper/learn",
+        LearnMapping.Request(
+            source_domain="mountain_car_2d",
+            target_domain="mountain_car_3d",
+            iterations=500_000,
+            learning_rate=math.nan,
+            bias=math.nan,
+            parallel=5000,
+            seed=3,
+        ),
+        timeout_s=120,
+    )
+    table = dict(
+        zip(r.mapping.target_actions, (r.mapping.source_actions[i] for i in r.mapping.target_to_source), strict=True)
+    )
     assert table == {"neutral": "neutral", "west": "left", "east": "right", "south": "left", "north": "right"}
     m = caller.call(MapAction, "/t5/mapper/map", MapAction.Request(target_action="north"))
     assert m.source_action == "right"
@@ -162,9 +214,18 @@ def test_mapper_reports_missing_sim_as_unavailable(graph, caller):
     graph.spin()
     node = graph.nodes[0]
     node._caller.timeout_s = 1.0
-    r = caller.call(LearnMapping, "/t6/mapper/learn", LearnMapping.Request(
-        source_domain="mountain_car_2d", target_domain="mountain_car_3d", iterations=10, learning_rate=math.nan,
-        bias=math.nan), check=False)
+    r = caller.call(
+        LearnMapping,
+        "/t6/mapper/learn",
+        LearnMapping.Request(
+            source_domain="mountain_car_2d",
+            target_domain="mountain_car_3d",
+            iterations=10,
+            learning_rate=math.nan,
+            bias=math.nan,
+        ),
+        check=False,
+    )
     assert r.status.code == Status.UNAVAILABLE and "not available" in r.status.message
 
 
@@ -173,11 +234,16 @@ def test_agent_rejects_bad_settings(graph, caller):
 
     graph.add(AgentNode, "t7")
     graph.spin()
-    r = caller.call(ExperimentControl, "/t7/control", ExperimentControl.Request(command=0, settings_yaml="[1, 2"),
-                    check=False)
+    r = caller.call(
+        ExperimentControl, "/t7/control", ExperimentControl.Request(command=0, settings_yaml="[1, 2"), check=False
+    )
     assert r.status.code == Status.INVALID_ARGUMENT and "YAML" in r.status.message
-    r = caller.call(ExperimentControl, "/t7/control",
-                    ExperimentControl.Request(command=0, settings_yaml="{stage: target, job: {domain: x}}"), check=False)
+    r = caller.call(
+        ExperimentControl,
+        "/t7/control",
+        ExperimentControl.Request(command=0, settings_yaml="{stage: target, job: {domain: x}}"),
+        check=False,
+    )
     assert r.status.code == Status.INVALID_ARGUMENT and "missing" in r.status.message
     idle = caller.call(ExperimentControl, "/t7/control", ExperimentControl.Request(command=2))
     assert idle.state == "idle"

@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from l3_sim.core import DOMAINS, make_domain
 
 

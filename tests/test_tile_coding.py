@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+
 from l3_agent.core.tile_coding import TileCoderSpec, features
 
 
@@ -30,8 +31,11 @@ def test_matches_reference_in_2d_and_3d():
     rng = np.random.default_rng(0)
     for spec, low, high in (
         (TileCoderSpec(10, 10000, (0.2125, 0.0175), 3), [-1.2, -0.07], [0.6, 0.07]),
-        (TileCoderSpec(16, 102400, (0.2125, 0.0175, 0.2125, 0.0175), 5, input_order=(0, 2, 1, 3)),
-         [-1.2, -0.07, -1.2, -0.07], [0.6, 0.07, 0.6, 0.07]),
+        (
+            TileCoderSpec(16, 102400, (0.2125, 0.0175, 0.2125, 0.0175), 5, input_order=(0, 2, 1, 3)),
+            [-1.2, -0.07, -1.2, -0.07],
+            [0.6, 0.07, 0.6, 0.07],
+        ),
     ):
         states = rng.uniform(low, high, (50, len(low)))
         got = features(spec, states)

@@ -16,7 +16,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="CB-HARL learners (SARSA(lambda), Q-learning, Q(lambda), SARSA; HA and L3 heuristics) over CMAC tile coding, and the agent node that drives the simulator, case base and mapper.",
+    description="L3 transfer learning on ROS 2 (see package.xml)",
     license="Apache-2.0",
     entry_points={"console_scripts": ["agent_node = l3_agent.node:main"]},
 )

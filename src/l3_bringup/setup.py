@@ -16,7 +16,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Composes the L3 nodes: experiments (in-process and through the graph), the l3 command line, reproduction commands, metrics and plots.",
+    description="L3 transfer learning on ROS 2 (see package.xml)",
     license="Apache-2.0",
     entry_points={"console_scripts": ["l3 = l3_bringup.cli:main"]},
 )

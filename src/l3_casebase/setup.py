@@ -16,7 +16,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="L3 case bases: constructions from a learned agent, similarity retrieval (Eqs. 8, 11, 14), SQLite persistence, and the case-base service node.",
+    description="L3 transfer learning on ROS 2 (see package.xml)",
     license="Apache-2.0",
     entry_points={"console_scripts": ["casebase_node = l3_casebase.node:main"]},
 )

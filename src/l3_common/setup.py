@@ -16,7 +16,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="ROS plumbing shared by the L3 nodes: guarded services with l3_msgs/Status, message-array conversions, fast service clients, and the sim and case-base clients.",
+    description="L3 transfer learning on ROS 2 (see package.xml)",
     license="Apache-2.0",
     entry_points={"console_scripts": []},
 )

@@ -16,7 +16,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Hebbian action mapping between domains (Algorithm 4, Eqs. 5-7) and the mapper service node.",
+    description="L3 transfer learning on ROS 2 (see package.xml)",
     license="Apache-2.0",
     entry_points={"console_scripts": ["mapper_node = l3_mapper.node:main"]},
 )

@@ -16,7 +16,7 @@ setup(
     ],
     install_requires=["setuptools"],
     zip_safe=True,
-    description="Vectorised simulated domains (2D/3D mountain car; Acrobot and a PyBullet humanoid later) and the simulator node serving lockstep reset/step over N trials.",
+    description="L3 transfer learning on ROS 2 (see package.xml)",
     license="Apache-2.0",
     entry_points={"console_scripts": ["sim_node = l3_sim.node:main"]},
 )

@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import yaml
-from l3_common.arrays import flat
-from l3_msgs.msg import EpisodeStats
-from l3_msgs.srv import BuildCaseBase
 
 from l3_agent.core.job import LearningJob
 from l3_agent.core.runner import EpisodeBatch
+from l3_common.arrays import flat
+from l3_msgs.msg import EpisodeStats
+from l3_msgs.srv import BuildCaseBase
 
 STAGES = ("source", "target")
 
@@ -41,7 +41,16 @@ def stats_message(batch: EpisodeBatch, experiment: str, algorithm: str, stamp) -
 
 def build_request(build, env, states, values, source_domain: str) -> BuildCaseBase.Request:
     return BuildCaseBase.Request(
-        name=build.name, construction=build.construction, best_q_variant=build.best_q_variant,
-        num_cases=build.num_cases, seed=build.seed, source_domain=source_domain,
-        state_names=list(env.state_names), action_names=list(env.action_names), dimension=len(env.state_names),
-        sample_states=flat(states), sample_values=flat(values), overwrite=True)
+        name=build.name,
+        construction=build.construction,
+        best_q_variant=build.best_q_variant,
+        num_cases=build.num_cases,
+        seed=build.seed,
+        source_domain=source_domain,
+        state_names=list(env.state_names),
+        action_names=list(env.action_names),
+        dimension=len(env.state_names),
+        sample_states=flat(states),
+        sample_values=flat(values),
+        overwrite=True,
+    )

@@ -34,17 +34,17 @@ import time
 
 import numpy as np
 import rclpy
-from l3_common.caller import ServiceCaller, graph_namespace
-from l3_common.clients import CaseRetriever, SimClient
-from l3_common.service import guarded
-from l3_msgs.msg import EpisodeStats, ExperimentStatus, Status
-from l3_msgs.srv import BuildCaseBase, ExperimentControl, GetMappingTable
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from l3_agent.conversions import build_request, parse_start, stats_message
 from l3_agent.core.job import LearningJob, execute
+from l3_common.caller import ServiceCaller, graph_namespace
+from l3_common.clients import CaseRetriever, SimClient
+from l3_common.service import guarded
+from l3_msgs.msg import EpisodeStats, ExperimentStatus, Status
+from l3_msgs.srv import BuildCaseBase, ExperimentControl, GetMappingTable
 
 EVENTS_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -102,14 +102,18 @@ class AgentNode(Node):
         return f"{prefix.rstrip('/')}/{service}" if prefix else service
 
     def _run(self, stage: str, job: LearningJob) -> None:
-        caller = ServiceCaller("agent_worker", namespace=graph_namespace(self.get_namespace()), context=self.context,
-                               timeout_s=float(self.get_parameter("call_timeout_s").value))
+        caller = ServiceCaller(
+            "agent_worker",
+            namespace=graph_namespace(self.get_namespace()),
+            context=self.context,
+            timeout_s=float(self.get_parameter("call_timeout_s").value),
+        )
         try:
             result = self._execute(caller, stage, job)
             with self._lock:
                 self._state = "cancelled" if self._cancel.is_set() else "done"
                 self._result = result
-        except Exception as exc:  # noqa: BLE001 - reported through STATUS, the node stays up
+        except Exception as exc:
             self.get_logger().error(f"job {self._label} failed: {exc}")
             with self._lock:
                 self._state, self._message = "failed", str(exc)
@@ -129,18 +133,34 @@ class AgentNode(Node):
             else:
                 table = caller.call(GetMappingTable, self._peer("mapper", "get_table"), GetMappingTable.Request())
                 mapping = np.asarray(table.mapping.target_to_source)
-            retriever = CaseRetriever(caller, self._peer("casebase", "query"), h.case_base, similarity=h.similarity,
-                                      threshold=h.threshold,
-                                      projections=None if h.projections is None else np.asarray(h.projections))
-        result = execute(job, env, retriever=retriever, mapping=mapping, on_episodes=self._on_episodes,
-                         should_stop=self._cancel.is_set)
+            retriever = CaseRetriever(
+                caller,
+                self._peer("casebase", "query"),
+                h.case_base,
+                similarity=h.similarity,
+                threshold=h.threshold,
+                projections=None if h.projections is None else np.asarray(h.projections),
+            )
+        result = execute(
+            job,
+            env,
+            retriever=retriever,
+            mapping=mapping,
+            on_episodes=self._on_episodes,
+            should_stop=self._cancel.is_set,
+        )
         built = []
         for build, states, values in result.case_samples:
-            reply = caller.call(BuildCaseBase, self._peer("casebase", "build"),
-                                build_request(build, env, states, values, job.domain))
+            reply = caller.call(
+                BuildCaseBase, self._peer("casebase", "build"), build_request(build, env, states, values, job.domain)
+            )
             built.append(reply.info.name)
-        return {"label": job.label, "curves": result.curves.to_dict(), "case_bases": built,
-                "mapping": None if mapping is None else [int(v) for v in mapping]}
+        return {
+            "label": job.label,
+            "curves": result.curves.to_dict(),
+            "case_bases": built,
+            "mapping": None if mapping is None else [int(v) for v in mapping],
+        }
 
     def _on_episodes(self, batch) -> None:
         self.stats_pub.publish(stats_message(batch, self._experiment, self._label, self.get_clock().now().to_msg()))
@@ -154,9 +174,15 @@ class AgentNode(Node):
             return
         self._last_status = now
         with self._lock:
-            msg = ExperimentStatus(experiment=self._experiment, algorithm=self._label, stage=self._stage,
-                                   state=self._state, episodes_done=self._done, episodes_total=self._total,
-                                   message=self._message)
+            msg = ExperimentStatus(
+                experiment=self._experiment,
+                algorithm=self._label,
+                stage=self._stage,
+                state=self._state,
+                episodes_done=self._done,
+                episodes_total=self._total,
+                message=self._message,
+            )
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)
 

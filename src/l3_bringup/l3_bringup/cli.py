@@ -50,13 +50,19 @@ def cmd_demo(args) -> int:
     exp = Experiment(load_experiment(args.config, _overrides(args)))
     run_dir = new_run_dir(f"{exp.name}-demo", args.runs_dir)
     namespace = f"l3demo{os.getpid()}"
-    print(f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')} "
-          f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')}", flush=True)
+    print(
+        f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')} "
+        f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')}",
+        flush=True,
+    )
     rclpy.init()
     try:
         with launch_graph(namespace, run_dir / "logs") as graph:
-            print(f"started {len(graph.processes)} node processes under /{namespace} "
-                  f"(pids {[p.pid for p in graph.processes]})", flush=True)
+            print(
+                f"started {len(graph.processes)} node processes under /{namespace} "
+                f"(pids {[p.pid for p in graph.processes]})",
+                flush=True,
+            )
             client = GraphClient(namespace)
             try:
                 for name in client.wait_for_graph():
@@ -80,16 +86,21 @@ def _one_call_each(client) -> None:
 
     reset = client.caller.call(ResetDomain, client.service("source", "reset"), ResetDomain.Request(seed=-1))
     print(f"  source sim answers reset: {reset.domain} state {list(reset.state_names)}")
-    reset = client.caller.call(ResetDomain, client.service("target", "reset"),
-                               ResetDomain.Request(domain="mountain_car_3d", seed=-1))
+    reset = client.caller.call(
+        ResetDomain, client.service("target", "reset"), ResetDomain.Request(domain="mountain_car_3d", seed=-1)
+    )
     print(f"  target sim answers reset: {reset.domain} state {list(reset.state_names)}")
     described = client.caller.call(DescribeCaseBase, client.service("casebase", "describe"), DescribeCaseBase.Request())
     print(f"  casebase answers describe: {len(described.case_bases)} case bases stored")
-    table = client.caller.call(GetMappingTable, client.service("mapper", "get_table"), GetMappingTable.Request(),
-                               check=False)
+    table = client.caller.call(
+        GetMappingTable, client.service("mapper", "get_table"), GetMappingTable.Request(), check=False
+    )
     print(f"  mapper answers get_table: status {table.status.code} ({table.status.message or 'ok'})")
-    status = client.caller.call(ExperimentControl, client.service("agent", "control"),
-                                ExperimentControl.Request(command=ExperimentControl.Request.STATUS))
+    status = client.caller.call(
+        ExperimentControl,
+        client.service("agent", "control"),
+        ExperimentControl.Request(command=ExperimentControl.Request.STATUS),
+    )
     print(f"  agent answers control STATUS: {status.state}", flush=True)
 
 
@@ -138,8 +149,10 @@ def cmd_casebase(args) -> int:
         if args.action == "describe":
             r = caller.call(DescribeCaseBase, f"{base}/describe", DescribeCaseBase.Request(name=args.name))
             for cb in r.case_bases:
-                print(f"{cb.name}: {cb.num_cases} cases, {cb.construction}, from {cb.source_domain}, "
-                      f"state {list(cb.state_names)}, actions {list(cb.action_names)}")
+                print(
+                    f"{cb.name}: {cb.num_cases} cases, {cb.construction}, from {cb.source_domain}, "
+                    f"state {list(cb.state_names)}, actions {list(cb.action_names)}"
+                )
         elif args.action == "list":
             r = caller.call(ListCases, f"{base}/list", ListCases.Request(name=args.name, limit=args.limit))
             print(f"{r.total} cases")
@@ -147,18 +160,31 @@ def cmd_casebase(args) -> int:
                 print(f"P={list(np.round(c.problem, 6))} A={c.action_name} R={c.expected_return:.3f}")
         else:
             problems = np.array([[float(v) for v in row.split(",")] for row in args.state])
-            request = QueryCases.Request(name=args.name, dimension=problems.shape[1], problems=problems.ravel().tolist(),
-                                         similarity=args.similarity, threshold=math.nan if args.threshold is None
-                                         else args.threshold)
+            request = QueryCases.Request(
+                name=args.name,
+                dimension=problems.shape[1],
+                problems=problems.ravel().tolist(),
+                similarity=args.similarity,
+                threshold=math.nan if args.threshold is None else args.threshold,
+            )
             if args.projection:
                 rows = [[int(v) for v in p.split(",")] for p in args.projection]
                 request.projection = [v for row in rows for v in row]
                 request.projection_width = len(rows[0])
             r = caller.call(QueryCases, f"{base}/query", request)
             for k, index in enumerate(r.case_index):
-                print(json.dumps({"problem": problems[k].tolist(), "case": int(index), "action": int(r.action[k]),
-                                  "expected_return": r.expected_return[k], "score": r.score[k],
-                                  "projection": int(r.projection_index[k])}))
+                print(
+                    json.dumps(
+                        {
+                            "problem": problems[k].tolist(),
+                            "case": int(index),
+                            "action": int(r.action[k]),
+                            "expected_return": r.expected_return[k],
+                            "score": r.score[k],
+                            "projection": int(r.projection_index[k]),
+                        }
+                    )
+                )
     finally:
         caller.destroy()
     return 0

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import yaml
+
 from l3_agent.core.job import CaseBuildSpec, LearningJob
 from l3_casebase.core import required_samples
 
@@ -34,7 +35,7 @@ def _share_config() -> Path:
         from ament_index_python.packages import get_package_share_directory
 
         return Path(get_package_share_directory("l3_bringup")) / "config"
-    except Exception:  # noqa: BLE001 - not installed as a ROS package
+    except Exception:
         return CONFIG_DIR
 
 
@@ -84,10 +85,15 @@ class Experiment:
         job = self._job_dict("source", 0)
         wanted = constructions or [cb["construction"]]
         job["build_cases"] = [
-            {"name": self.case_base_name(c), "construction": c, "num_cases": cb["num_cases"],
-             "best_q_variant": cb.get("best_q_variant", "paper"), "trial": s["source"].get("case_trial", -1),
-             "seed": int(s["seed"]) + 1000 + i,
-             "samples": required_samples(c, cb["num_cases"], cb.get("best_q_variant", "paper"))}
+            {
+                "name": self.case_base_name(c),
+                "construction": c,
+                "num_cases": cb["num_cases"],
+                "best_q_variant": cb.get("best_q_variant", "paper"),
+                "trial": s["source"].get("case_trial", -1),
+                "seed": int(s["seed"]) + 1000 + i,
+                "samples": required_samples(c, cb["num_cases"], cb.get("best_q_variant", "paper")),
+            }
             for i, c in enumerate(wanted)
         ]
         return LearningJob.from_dict(job)

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 import yaml
+
 from l3_agent.core.job import LearningJob, job_to_dict
 from l3_agent.core.runner import LearningCurves
 from l3_casebase.core import CaseBase
@@ -105,8 +106,11 @@ class GraphClient:
 
     def wait_for_graph(self, timeout_s: float = 30.0) -> list[str]:
         """Block until every node's first service is discoverable; return their names."""
-        wanted = [(ExperimentControl, "agent", "control"), (LearnMapping, "mapper", "learn"),
-                  (ListCases, "casebase", "list")]
+        wanted = [
+            (ExperimentControl, "agent", "control"),
+            (LearnMapping, "mapper", "learn"),
+            (ListCases, "casebase", "list"),
+        ]
         from l3_msgs.srv import ResetDomain
 
         wanted += [(ResetDomain, "source", "reset"), (ResetDomain, "target", "reset")]
@@ -114,10 +118,10 @@ class GraphClient:
             self.caller.wait_for(srv, self.service(sub, name), timeout_s)
         return [self.service(sub, name) for _, sub, name in wanted]
 
-    def run_job(self, experiment: str, stage: str, job: LearningJob, progress=None,
-                poll_s: float = 0.2) -> dict:
-        settings = yaml.safe_dump({"experiment": experiment, "stage": stage, "job": job_to_dict(job)},
-                                  allow_unicode=True)
+    def run_job(self, experiment: str, stage: str, job: LearningJob, progress=None, poll_s: float = 0.2) -> dict:
+        settings = yaml.safe_dump(
+            {"experiment": experiment, "stage": stage, "job": job_to_dict(job)}, allow_unicode=True
+        )
         control = self.service("agent", "control")
         self.caller.call(ExperimentControl, control, ExperimentControl.Request(command=0, settings_yaml=settings))
         done = 0
@@ -134,20 +138,34 @@ class GraphClient:
 
     def learn_mapping(self, settings: dict, source_domain: str, target_domain: str, seed: int):
         request = LearnMapping.Request(
-            source_domain=source_domain, target_domain=target_domain, iterations=int(settings["iterations"]),
-            learning_rate=float(settings.get("learning_rate", math.nan)), bias=float(settings.get("bias", math.nan)),
-            activation=settings.get("activation", ""), parallel=int(settings.get("parallel", 0)), seed=seed)
+            source_domain=source_domain,
+            target_domain=target_domain,
+            iterations=int(settings["iterations"]),
+            learning_rate=float(settings.get("learning_rate", math.nan)),
+            bias=float(settings.get("bias", math.nan)),
+            activation=settings.get("activation", ""),
+            parallel=int(settings.get("parallel", 0)),
+            seed=seed,
+        )
         return self.caller.call(LearnMapping, self.service("mapper", "learn"), request, timeout_s=600).mapping
 
     def case_base(self, name: str) -> CaseBase:
-        info = self.caller.call(DescribeCaseBase, self.service("casebase", "describe"),
-                                DescribeCaseBase.Request(name=name)).case_bases[0]
+        info = self.caller.call(
+            DescribeCaseBase, self.service("casebase", "describe"), DescribeCaseBase.Request(name=name)
+        ).case_bases[0]
         listed = self.caller.call(ListCases, self.service("casebase", "list"), ListCases.Request(name=name))
-        return CaseBase(name, info.source_domain, tuple(info.state_names), tuple(info.action_names),
-                        np.array([c.problem for c in listed.cases]).reshape(-1, info.dimension),
-                        [c.action for c in listed.cases], [c.expected_return for c in listed.cases],
-                        construction=info.construction, metadata=json.loads(info.metadata_json or "{}"),
-                        created=info.created)
+        return CaseBase(
+            name,
+            info.source_domain,
+            tuple(info.state_names),
+            tuple(info.action_names),
+            np.array([c.problem for c in listed.cases]).reshape(-1, info.dimension),
+            [c.action for c in listed.cases],
+            [c.expected_return for c in listed.cases],
+            construction=info.construction,
+            metadata=json.loads(info.metadata_json or "{}"),
+            created=info.created,
+        )
 
     def destroy(self) -> None:
         self.caller.destroy()

@@ -12,13 +12,13 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
+
 from l3_agent.core.job import LearningJob, execute
 from l3_agent.core.runner import LearningCurves
+from l3_bringup.progress import EpisodeProgress
 from l3_casebase.core import CaseBase, build_case_base, retrieve
 from l3_mapper.core import ActionMapping, HebbianSettings, VelocityChangeProbe, learn_mapping
 from l3_sim.core import make_domain
-
-from l3_bringup.progress import EpisodeProgress
 
 
 @dataclass
@@ -34,19 +34,39 @@ def run_source(job: LearningJob, source_domain: str, *, progress: bool = True) -
     case_bases = {}
     for build, states, values in result.case_samples:
         case_bases[build.construction] = build_case_base(
-            name=build.name, construction=build.construction, num_cases=build.num_cases, states=states,
-            values=values, source_domain=source_domain, state_names=tuple(env.state_names),
-            action_names=tuple(env.action_names), seed=build.seed, best_q_variant=build.best_q_variant)
+            name=build.name,
+            construction=build.construction,
+            num_cases=build.num_cases,
+            states=states,
+            values=values,
+            source_domain=source_domain,
+            state_names=tuple(env.state_names),
+            action_names=tuple(env.action_names),
+            seed=build.seed,
+            best_q_variant=build.best_q_variant,
+        )
     return SourceOutput(result.curves, case_bases)
 
 
-def run_mapping(settings: dict, source_domain: str, target_domain: str, seed: int,
-                source_options: dict | None = None, target_options: dict | None = None) -> ActionMapping:
-    hebb = HebbianSettings(**{k: settings[k] for k in ("learning_rate", "bias", "iterations", "activation", "parallel")})
+def run_mapping(
+    settings: dict,
+    source_domain: str,
+    target_domain: str,
+    seed: int,
+    source_options: dict | None = None,
+    target_options: dict | None = None,
+) -> ActionMapping:
+    hebb = HebbianSettings(
+        **{k: settings[k] for k in ("learning_rate", "bias", "iterations", "activation", "parallel")}
+    )
     src = make_domain(source_domain, hebb.parallel, seed, **(source_options or {}))
     tgt = make_domain(target_domain, hebb.parallel, seed + 1, **(target_options or {}))
-    return learn_mapping(VelocityChangeProbe(src, settings["source_consequences"]),
-                         VelocityChangeProbe(tgt, settings["target_consequences"]), hebb, seed=seed)
+    return learn_mapping(
+        VelocityChangeProbe(src, settings["source_consequences"]),
+        VelocityChangeProbe(tgt, settings["target_consequences"]),
+        hebb,
+        seed=seed,
+    )
 
 
 def case_retriever(case_base: CaseBase, job: LearningJob):
@@ -54,18 +74,26 @@ def case_retriever(case_base: CaseBase, job: LearningJob):
     projections = None if spec.projections is None else np.asarray(spec.projections)
 
     def retriever(states: np.ndarray):
-        return retrieve(case_base, states, similarity=spec.similarity, threshold=spec.threshold,
-                        projections=projections)
+        return retrieve(
+            case_base, states, similarity=spec.similarity, threshold=spec.threshold, projections=projections
+        )
 
     return retriever
 
 
-def run_target(job: LearningJob, case_base: CaseBase | None, mapping: np.ndarray | None,
-               *, progress: bool = True, position: int = 0) -> LearningCurves:
+def run_target(
+    job: LearningJob,
+    case_base: CaseBase | None,
+    mapping: np.ndarray | None,
+    *,
+    progress: bool = True,
+    position: int = 0,
+) -> LearningCurves:
     env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
     retriever = case_retriever(case_base, job) if job.heuristic.type == "cases" else None
-    with EpisodeProgress(job.label or job.domain, job.trials * job.episodes, enabled=progress,
-                         position=position) as bar:
+    with EpisodeProgress(
+        job.label or job.domain, job.trials * job.episodes, enabled=progress, position=position
+    ) as bar:
         return execute(job, env, retriever=retriever, mapping=mapping, on_episodes=bar.update).curves
 
 
@@ -74,8 +102,14 @@ def _target_worker(args) -> tuple[str, dict]:
     return job.label, run_target(job, case_base, mapping, progress=progress, position=position).to_dict()
 
 
-def run_targets(jobs: list[LearningJob], case_bases: dict[str, CaseBase], mapping: np.ndarray,
-                *, workers: int | None = None, progress: bool = True) -> dict[str, LearningCurves]:
+def run_targets(
+    jobs: list[LearningJob],
+    case_bases: dict[str, CaseBase],
+    mapping: np.ndarray,
+    *,
+    workers: int | None = None,
+    progress: bool = True,
+) -> dict[str, LearningCurves]:
     by_name = {cb.name: cb for cb in case_bases.values()}
     tasks = [(job, by_name.get(job.heuristic.case_base), mapping, k, progress) for k, job in enumerate(jobs)]
     workers = max(1, min(workers or mp.cpu_count(), len(tasks)))

@@ -57,8 +57,14 @@ def t_test(a: np.ndarray, b: np.ndarray, confidence: float = 0.99) -> tuple[np.n
     return np.abs(np.nan_to_num(t)), float(stats.t.ppf(0.5 + confidence / 2, df))
 
 
-def transfer_metrics(curves: dict[str, np.ndarray], baseline: str, *, asymptote_window: int = 100,
-                     smoothing_window: int = 25, thresholds: list[float] = ()) -> dict[str, dict]:
+def transfer_metrics(
+    curves: dict[str, np.ndarray],
+    baseline: str,
+    *,
+    asymptote_window: int = 100,
+    smoothing_window: int = 25,
+    thresholds: list[float] = (),
+) -> dict[str, dict]:
     if baseline not in curves:
         raise ValueError(f"baseline {baseline!r} is not among the algorithms {list(curves)}")
     base = curves[baseline]
@@ -98,19 +104,31 @@ def _pm(value, std, scale=1.0, digits=0) -> str:
 def format_table2(metrics: dict[str, dict], paper: dict[str, dict] | None = None) -> str:
     """Tables 2 and 3 side by side with the paper's numbers (if given)."""
     thresholds = list(next(iter(metrics.values()))["time_to_threshold"])
-    head = ["Algorithm", "Jumpstart", "Asymptotic", "Total (×10³)", "Transfer ratio",
-            *(f"ToT {t}" for t in thresholds)]
+    head = ["Algorithm", "Jumpstart", "Asymptotic", "Total (×10³)", "Transfer ratio", *(f"ToT {t}" for t in thresholds)]
     rows = [head]
     for label, m in metrics.items():
-        rows.append([label, _pm(m["jumpstart"], m["jumpstart_std"]),
-                     _pm(m["asymptotic_performance"], m["asymptotic_performance_std"]),
-                     _pm(m["total_reward"], None, 1000.0), _pm(m["transfer_ratio"], None, digits=2),
-                     *("–" if m["time_to_threshold"][t] is None else str(m["time_to_threshold"][t]) for t in thresholds)])
+        rows.append(
+            [
+                label,
+                _pm(m["jumpstart"], m["jumpstart_std"]),
+                _pm(m["asymptotic_performance"], m["asymptotic_performance_std"]),
+                _pm(m["total_reward"], None, 1000.0),
+                _pm(m["transfer_ratio"], None, digits=2),
+                *("–" if m["time_to_threshold"][t] is None else str(m["time_to_threshold"][t]) for t in thresholds),
+            ]
+        )
         if paper and label in paper:
             p = paper[label]
-            rows.append([f"  paper {label}", p.get("jumpstart", "–"), p.get("asymptotic", "–"),
-                         p.get("total", "–"), p.get("transfer_ratio", "–"),
-                         *(str(v) for v in p.get("time_to_threshold", ["–"] * len(thresholds)))])
+            rows.append(
+                [
+                    f"  paper {label}",
+                    p.get("jumpstart", "–"),
+                    p.get("asymptotic", "–"),
+                    p.get("total", "–"),
+                    p.get("transfer_ratio", "–"),
+                    *(str(v) for v in p.get("time_to_threshold", ["–"] * len(thresholds))),
+                ]
+            )
     widths = [max(len(str(r[i])) for r in rows) for i in range(len(head))]
     lines = ["  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
@@ -119,10 +137,25 @@ def format_table2(metrics: dict[str, dict], paper: dict[str, dict] | None = None
 
 # Paper (AIJ 2015) Tables 2 and 3, for side-by-side printing.
 PAPER_TABLE2 = {
-    "SARSA(λ)": {"jumpstart": "–", "asymptotic": "-287 ± 16", "total": "-1091", "transfer_ratio": "–",
-                 "time_to_threshold": [33, 77, 140, 508, 868]},
-    "HA-SARSA(λ)": {"jumpstart": "455 ± 397", "asymptotic": "-205 ± 24", "total": "-692", "transfer_ratio": "1.57",
-                    "time_to_threshold": [6, 17, 49, 256, 709]},
-    "L3-SARSA(λ)": {"jumpstart": "4600 ± 60", "asymptotic": "-250 ± 27", "total": "-381", "transfer_ratio": "2.86",
-                    "time_to_threshold": [0, 0, 0, 0, 0]},
+    "SARSA(λ)": {
+        "jumpstart": "–",
+        "asymptotic": "-287 ± 16",
+        "total": "-1091",
+        "transfer_ratio": "–",
+        "time_to_threshold": [33, 77, 140, 508, 868],
+    },
+    "HA-SARSA(λ)": {
+        "jumpstart": "455 ± 397",
+        "asymptotic": "-205 ± 24",
+        "total": "-692",
+        "transfer_ratio": "1.57",
+        "time_to_threshold": [6, 17, 49, 256, 709],
+    },
+    "L3-SARSA(λ)": {
+        "jumpstart": "4600 ± 60",
+        "asymptotic": "-250 ± 27",
+        "total": "-381",
+        "transfer_ratio": "2.86",
+        "time_to_threshold": [0, 0, 0, 0, 0],
+    },
 }

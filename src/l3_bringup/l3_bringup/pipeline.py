@@ -25,11 +25,11 @@ from pathlib import Path
 
 import numpy as np
 import yaml
-from l3_casebase.core import CaseStore
 
 from l3_bringup import plots
 from l3_bringup.experiment import Experiment
 from l3_bringup.metrics import PAPER_TABLE2, format_table2, transfer_metrics
+from l3_casebase.core import CaseStore
 
 RUNS_DIR = Path("runs")
 
@@ -56,8 +56,9 @@ def new_run_dir(experiment: str, root: Path = RUNS_DIR) -> Path:
 
 def git_commit() -> str:
     try:
-        return subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True,
-                              cwd=Path(__file__).parent).stdout.strip()
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"], capture_output=True, text=True, check=True, cwd=Path(__file__).parent
+        ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
         return "unknown"
 
@@ -71,25 +72,36 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
     source = inprocess.run_source(exp.source_job(exp.constructions()), s["source"]["domain"], progress=progress)
     timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    mapping = inprocess.run_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2,
-                                    s["source"].get("domain_options"), s["target"].get("domain_options"))
+    mapping = inprocess.run_mapping(
+        s["mapping"],
+        s["source"]["domain"],
+        s["target"]["domain"],
+        int(s["seed"]) + 2,
+        s["source"].get("domain_options"),
+        s["target"].get("domain_options"),
+    )
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     jobs = [exp.target_job(label) for label in exp.labels]
-    curves = inprocess.run_targets(jobs, source.case_bases, mapping.target_to_source, workers=workers,
-                                   progress=progress)
+    curves = inprocess.run_targets(
+        jobs, source.case_bases, mapping.target_to_source, workers=workers, progress=progress
+    )
     timings["target_learning_s"] = time.perf_counter() - t0
-    return RunOutputs(source.curves.returns, source.case_bases, mapping.table(),
-                      {k: v.returns for k, v in curves.items()}, timings)
+    return RunOutputs(
+        source.curves.returns, source.case_bases, mapping.table(), {k: v.returns for k, v in curves.items()}, timings
+    )
 
 
 def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: str) -> dict:
     s = exp.settings
     m = s.get("metrics", {})
-    metrics = transfer_metrics(outputs.target_returns, exp.baseline,
-                               asymptote_window=int(m.get("asymptote_window", 100)),
-                               smoothing_window=int(m.get("smoothing_window", 25)),
-                               thresholds=[float(t) for t in m.get("thresholds", [])])
+    metrics = transfer_metrics(
+        outputs.target_returns,
+        exp.baseline,
+        asymptote_window=int(m.get("asymptote_window", 100)),
+        smoothing_window=int(m.get("smoothing_window", 25)),
+        thresholds=[float(t) for t in m.get("thresholds", [])],
+    )
     doc = {
         "experiment": exp.name,
         "backend": backend,
@@ -102,18 +114,29 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
     }
     (run_dir / "config.yaml").write_text(yaml.safe_dump(s, sort_keys=False, allow_unicode=True))
     (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
-    np.savez_compressed(run_dir / "curves.npz", source=outputs.source_returns,
-                        **{f"target/{k}": v for k, v in outputs.target_returns.items()})
+    np.savez_compressed(
+        run_dir / "curves.npz",
+        source=outputs.source_returns,
+        **{f"target/{k}": v for k, v in outputs.target_returns.items()},
+    )
     store = CaseStore(run_dir / "casebase.sqlite")
     for cb in outputs.case_bases.values():
         if cb is not None:
             store.save(cb, overwrite=True)
     store.close()
     window = int(m.get("smoothing_window", 25))
-    plots.learning_curves(outputs.target_returns, run_dir / "plots" / "learning_curves.png", window=window,
-                          title=f"{exp.name}: target learning ({backend})")
-    plots.learning_curves({"source": outputs.source_returns}, run_dir / "plots" / "source_curve.png",
-                          window=window, title=f"{s['source']['domain']}: source learning")
+    plots.learning_curves(
+        outputs.target_returns,
+        run_dir / "plots" / "learning_curves.png",
+        window=window,
+        title=f"{exp.name}: target learning ({backend})",
+    )
+    plots.learning_curves(
+        {"source": outputs.source_returns},
+        run_dir / "plots" / "source_curve.png",
+        window=window,
+        title=f"{s['source']['domain']}: source learning",
+    )
     if len(outputs.target_returns) > 1:
         reference = next((k for k in outputs.target_returns if k.startswith("L3")), exp.baseline)
         plots.t_curves(outputs.target_returns, reference, run_dir / "plots" / "t_test.png")
@@ -122,7 +145,8 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
     (run_dir / "report.md").write_text(
         f"# {exp.name} ({backend})\n\n```\n{table}\n```\n\n## Action mapping\n\n| target | source |\n|---|---|\n"
         f"{mapping_lines}\n\n## Timings (s)\n\n"
-        + "\n".join(f"- {k}: {v:.2f}" for k, v in outputs.timings.items()) + "\n"
+        + "\n".join(f"- {k}: {v:.2f}" for k, v in outputs.timings.items())
+        + "\n"
     )
     return doc
 
@@ -148,16 +172,19 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     mapping_msg = client.learn_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2)
-    mapping = {t: mapping_msg.source_actions[i] for t, i in zip(mapping_msg.target_actions, mapping_msg.target_to_source,
-                                                                strict=True)}
+    mapping = {
+        t: mapping_msg.source_actions[i]
+        for t, i in zip(mapping_msg.target_actions, mapping_msg.target_to_source, strict=True)
+    }
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     returns = {}
     local = [label for label in exp.labels if (s["algorithms"][label] or {}).get("backend") == "inprocess"]
     if local:
         jobs = [exp.target_job(label) for label in local]
-        for label, curves in inprocess.run_targets(jobs, case_bases, np.asarray(mapping_msg.target_to_source),
-                                                   workers=workers, progress=progress).items():
+        for label, curves in inprocess.run_targets(
+            jobs, case_bases, np.asarray(mapping_msg.target_to_source), workers=workers, progress=progress
+        ).items():
             returns[label] = curves.returns
     for label in exp.labels:
         if label in local:

@@ -7,14 +7,15 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-from l3_bringup.metrics import t_test, trailing_mean  # noqa: E402
+from l3_bringup.metrics import t_test, trailing_mean
 
 
-def learning_curves(curves: dict[str, np.ndarray], path: Path, *, window: int = 25, title: str = "",
-                    error_bars: bool = True) -> Path:
+def learning_curves(
+    curves: dict[str, np.ndarray], path: Path, *, window: int = 25, title: str = "", error_bars: bool = True
+) -> Path:
     """Mean return per episode, smoothed over ``window`` episodes, error bars every ``window``."""
     fig, ax = plt.subplots(figsize=(8, 5))
     for label, returns in curves.items():

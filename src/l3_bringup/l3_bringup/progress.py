@@ -11,8 +11,17 @@ class EpisodeProgress:
     """Counts finished episodes; ``update`` accepts an ``EpisodeBatch`` from the runner."""
 
     def __init__(self, label: str, total: int, *, enabled: bool = True, position: int = 0):
-        self._bar = tqdm(total=total, desc=label, unit="ep", position=position, leave=True,
-                         disable=not enabled, file=sys.stderr, dynamic_ncols=True, mininterval=0.5)
+        self._bar = tqdm(
+            total=total,
+            desc=label,
+            unit="ep",
+            position=position,
+            leave=True,
+            disable=not enabled,
+            file=sys.stderr,
+            dynamic_ncols=True,
+            mininterval=0.5,
+        )
 
     def update(self, batch) -> None:
         self._bar.update(len(batch.trials))

@@ -14,8 +14,8 @@ import numpy as np
 from l3_bringup import plots
 from l3_bringup.experiment import Experiment, load_experiment
 from l3_bringup.inprocess import run_mapping
+from l3_bringup.metrics import PAPER_TABLE2, format_table2
 from l3_bringup.pipeline import new_run_dir, run_inprocess, write_run
-from l3_bringup.metrics import format_table2, PAPER_TABLE2
 
 PAPER_TABLE1 = {"neutral": "neutral", "north": "right", "east": "right", "south": "left", "west": "left"}
 
@@ -28,15 +28,26 @@ def table1(config: str = "mountain_car", seeds: int = 10, overrides: dict | None
     per_seed, times = {}, []
     for k in range(seeds):
         t0 = time.perf_counter()
-        mapping = run_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + k,
-                              s["source"].get("domain_options"), s["target"].get("domain_options"))
+        mapping = run_mapping(
+            s["mapping"],
+            s["source"]["domain"],
+            s["target"]["domain"],
+            int(s["seed"]) + k,
+            s["source"].get("domain_options"),
+            s["target"].get("domain_options"),
+        )
         times.append(time.perf_counter() - t0)
         per_seed[str(int(s["seed"]) + k)] = mapping.table()
         print(f"seed {int(s['seed']) + k}: {mapping.table()}  ({times[-1]:.3f} s)", flush=True)
     hits = sum(table == PAPER_TABLE1 for table in per_seed.values())
-    doc = {"mapping": per_seed, "reproduces_table1": hits, "seeds": seeds, "paper_table1": PAPER_TABLE1,
-           "mapping_time_s": {"mean": float(np.mean(times)), "std": float(np.std(times))},
-           "settings": s["mapping"]}
+    doc = {
+        "mapping": per_seed,
+        "reproduces_table1": hits,
+        "seeds": seeds,
+        "paper_table1": PAPER_TABLE1,
+        "mapping_time_s": {"mean": float(np.mean(times)), "std": float(np.std(times))},
+        "settings": s["mapping"],
+    }
     (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1))
     print("\n3D action  -> 2D action (paper)   | ours (share of seeds)")
     for target, source in PAPER_TABLE1.items():
@@ -56,7 +67,7 @@ def _run(config: str, overrides: dict | None, suffix: str, workers: int | None):
 
 def table2(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
     """Tables 2 and 3: SARSA(λ), HA-SARSA(λ), L3-SARSA(λ) at full size."""
-    exp, outputs, doc, run_dir = _run(config, overrides, "table2", workers)
+    _, outputs, doc, run_dir = _run(config, overrides, "table2", workers)
     print(format_table2(doc["algorithms"], PAPER_TABLE2))
     print(f"timings: {json.dumps({k: round(v, 2) for k, v in outputs.timings.items()})}")
     return str(run_dir)
@@ -74,9 +85,13 @@ def fig5(config: str = "mountain_car", overrides: dict | None = None, workers: i
     from l3_bringup.experiment import deep_merge
 
     over = deep_merge(_case_base_variants(["argmax", "non_worst", "best_q"]), overrides or {})
-    exp, outputs, doc, run_dir = _run(config, over, "fig5", workers)
-    plots.learning_curves(outputs.target_returns, run_dir / "plots" / "fig5_case_bases.png", error_bars=False,
-                          title="Fig. 5: L3-SARSA(λ) with different case bases")
+    _, outputs, doc, run_dir = _run(config, over, "fig5", workers)
+    plots.learning_curves(
+        outputs.target_returns,
+        run_dir / "plots" / "fig5_case_bases.png",
+        error_bars=False,
+        title="Fig. 5: L3-SARSA(λ) with different case bases",
+    )
     print(format_table2(doc["algorithms"]))
     return str(run_dir)
 
@@ -86,9 +101,13 @@ def fig6(config: str = "mountain_car", overrides: dict | None = None, workers: i
     from l3_bringup.experiment import deep_merge
 
     over = deep_merge(_case_base_variants(["argmin"]), overrides or {})
-    exp, outputs, doc, run_dir = _run(config, over, "fig6", workers)
-    plots.learning_curves(outputs.target_returns, run_dir / "plots" / "fig6_negative_transfer.png",
-                          error_bars=False, title="Fig. 6: negative transfer (argmin case base)")
+    _, outputs, doc, run_dir = _run(config, over, "fig6", workers)
+    plots.learning_curves(
+        outputs.target_returns,
+        run_dir / "plots" / "fig6_negative_transfer.png",
+        error_bars=False,
+        title="Fig. 6: negative transfer (argmin case base)",
+    )
     print(format_table2(doc["algorithms"]))
     return str(run_dir)
 

@@ -5,25 +5,38 @@ from __future__ import annotations
 import json
 
 import numpy as np
-from l3_msgs.msg import Case, CaseBaseInfo
 
 from l3_casebase.core import CaseBase
+from l3_msgs.msg import Case, CaseBaseInfo
 
 
 def info_message(cb: CaseBase) -> CaseBaseInfo:
-    return CaseBaseInfo(name=cb.name, source_domain=cb.source_domain, construction=cb.construction,
-                        num_cases=len(cb), dimension=cb.dimension, state_names=list(cb.state_names),
-                        action_names=list(cb.action_names), created=cb.created,
-                        metadata_json=json.dumps(cb.metadata))
+    return CaseBaseInfo(
+        name=cb.name,
+        source_domain=cb.source_domain,
+        construction=cb.construction,
+        num_cases=len(cb),
+        dimension=cb.dimension,
+        state_names=list(cb.state_names),
+        action_names=list(cb.action_names),
+        created=cb.created,
+        metadata_json=json.dumps(cb.metadata),
+    )
 
 
 def case_messages(cb: CaseBase, start: int = 0, stop: int | None = None) -> list[Case]:
     out = []
     for i in range(start, len(cb) if stop is None else min(stop, len(cb))):
         scope = cb.scopes[i]
-        out.append(Case(problem=cb.problems[i].tolist(), action=int(cb.actions[i]),
-                        action_name=cb.action_names[cb.actions[i]], expected_return=float(cb.expected_returns[i]),
-                        scope=[] if np.isinf(scope).all() else scope.tolist()))
+        out.append(
+            Case(
+                problem=cb.problems[i].tolist(),
+                action=int(cb.actions[i]),
+                action_name=cb.action_names[cb.actions[i]],
+                expected_return=float(cb.expected_returns[i]),
+                scope=[] if np.isinf(scope).all() else scope.tolist(),
+            )
+        )
     return out
 
 

@@ -25,14 +25,14 @@ import math
 
 import numpy as np
 import rclpy
-from l3_common.arrays import rows
-from l3_common.service import guarded
-from l3_msgs.srv import BuildCaseBase, CaseBaseFile, DescribeCaseBase, InsertCases, ListCases, QueryCases
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from l3_casebase.conversions import case_messages, cases_from_messages, info_message
 from l3_casebase.core import SIMILARITIES, CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
+from l3_common.arrays import rows
+from l3_common.service import guarded
+from l3_msgs.srv import BuildCaseBase, CaseBaseFile, DescribeCaseBase, InsertCases, ListCases, QueryCases
 
 
 class CaseBaseNode(Node):
@@ -81,11 +81,18 @@ class CaseBaseNode(Node):
         states = rows(request.sample_states, d, "sample_states")
         values = rows(request.sample_values, a, "sample_values", count=len(states))
         cb = build_case_base(
-            name=self._name(request.name), construction=request.construction, num_cases=int(request.num_cases),
-            states=states, values=values, source_domain=request.source_domain,
-            state_names=tuple(request.state_names), action_names=tuple(request.action_names),
-            seed=int(request.seed), best_q_variant=request.best_q_variant or "paper",
-            scopes=np.asarray(request.scope) if len(request.scope) else None)
+            name=self._name(request.name),
+            construction=request.construction,
+            num_cases=int(request.num_cases),
+            states=states,
+            values=values,
+            source_domain=request.source_domain,
+            state_names=tuple(request.state_names),
+            action_names=tuple(request.action_names),
+            seed=int(request.seed),
+            best_q_variant=request.best_q_variant or "paper",
+            scopes=np.asarray(request.scope) if len(request.scope) else None,
+        )
         response.info = info_message(self._save(cb, request.overwrite))
         return response
 
@@ -96,8 +103,15 @@ class CaseBaseNode(Node):
         else:
             if not request.state_names or not request.action_names:
                 raise ValueError(f"case base {name!r} does not exist: give state_names and action_names to create it")
-            cb = CaseBase(name, request.source_domain, tuple(request.state_names), tuple(request.action_names),
-                          np.empty((0, len(request.state_names))), [], [])
+            cb = CaseBase(
+                name,
+                request.source_domain,
+                tuple(request.state_names),
+                tuple(request.action_names),
+                np.empty((0, len(request.state_names))),
+                [],
+                [],
+            )
         problems, actions, returns, scopes = cases_from_messages(request.cases, cb.dimension, cb.action_names)
         cb = cb.extended(problems, actions, returns, scopes)
         response.num_cases = len(self._save(cb, overwrite=True))

@@ -11,10 +11,10 @@ from dataclasses import dataclass
 
 import numpy as np
 import yaml
-from l3_msgs.srv import QueryCases, ResetDomain, StepDomain
 
 from l3_common.arrays import flat, rows
 from l3_common.caller import ServiceCaller
+from l3_msgs.srv import QueryCases, ResetDomain, StepDomain
 
 
 @dataclass(frozen=True)
@@ -34,8 +34,15 @@ class _Step:
 class SimClient:
     """A simulator node (``<namespace>/reset``, ``<namespace>/step``) as a Domain."""
 
-    def __init__(self, caller: ServiceCaller, namespace: str, domain: str, num_trials: int, seed: int,
-                 options: dict | None = None):
+    def __init__(
+        self,
+        caller: ServiceCaller,
+        namespace: str,
+        domain: str,
+        num_trials: int,
+        seed: int,
+        options: dict | None = None,
+    ):
         self.caller = caller
         self.prefix = namespace.rstrip("/") + "/" if namespace else ""
         self.name, self.num_trials, self.seed = domain, num_trials, seed
@@ -43,9 +50,12 @@ class SimClient:
         self._configured = False
 
     def reset(self, seed: int | None = None) -> _Reset:
-        request = ResetDomain.Request(domain=self.name, num_trials=self.num_trials,
-                                      seed=self.seed if seed is None else seed,
-                                      options_yaml=yaml.safe_dump(self.options) if self.options else "")
+        request = ResetDomain.Request(
+            domain=self.name,
+            num_trials=self.num_trials,
+            seed=self.seed if seed is None else seed,
+            options_yaml=yaml.safe_dump(self.options) if self.options else "",
+        )
         response = self.caller.call(ResetDomain, self.prefix + "reset", request)
         self.state_names = tuple(response.state_names)
         self.action_names = tuple(response.action_names)
@@ -65,8 +75,13 @@ class SimClient:
         request = StepDomain.Request(actions=[int(a) for a in actions])
         r = self.caller.call(StepDomain, self.prefix + "step", request)
         d, n = self.dimension, self.num_trials
-        return _Step(rows(r.states, d, "states", count=n), rows(r.final_states, d, "final_states", count=n),
-                     np.asarray(r.rewards), np.asarray(r.terminated, dtype=bool), np.asarray(r.truncated, dtype=bool))
+        return _Step(
+            rows(r.states, d, "states", count=n),
+            rows(r.final_states, d, "final_states", count=n),
+            np.asarray(r.rewards),
+            np.asarray(r.terminated, dtype=bool),
+            np.asarray(r.truncated, dtype=bool),
+        )
 
 
 @dataclass(frozen=True)
@@ -82,21 +97,39 @@ class RemoteRetrieval:
 class CaseRetriever:
     """Batched queries to a case-base node's ``query`` service."""
 
-    def __init__(self, caller: ServiceCaller, service: str, case_base: str, *, similarity: str,
-                 threshold: float, projections: np.ndarray | None):
+    def __init__(
+        self,
+        caller: ServiceCaller,
+        service: str,
+        case_base: str,
+        *,
+        similarity: str,
+        threshold: float,
+        projections: np.ndarray | None,
+    ):
         self.caller, self.service, self.case_base = caller, service, case_base
         self.similarity, self.threshold = similarity, float(threshold)
         self.projections = None if projections is None else np.asarray(projections, dtype=np.int64)
 
     def __call__(self, states: np.ndarray) -> RemoteRetrieval:
         states = np.asarray(states, dtype=np.float64)
-        request = QueryCases.Request(name=self.case_base, dimension=states.shape[1], problems=flat(states),
-                                     similarity=self.similarity, threshold=self.threshold)
+        request = QueryCases.Request(
+            name=self.case_base,
+            dimension=states.shape[1],
+            problems=flat(states),
+            similarity=self.similarity,
+            threshold=self.threshold,
+        )
         if self.projections is not None:
             request.projection = [int(v) for v in self.projections.ravel()]
             request.projection_width = int(self.projections.shape[1])
         r = self.caller.call(QueryCases, self.service, request)
         index = np.asarray(r.case_index, dtype=np.int64)
-        return RemoteRetrieval(index >= 0, index, np.asarray(r.action, dtype=np.int64),
-                               np.asarray(r.expected_return), np.asarray(r.score),
-                               np.asarray(r.projection_index, dtype=np.int64))
+        return RemoteRetrieval(
+            index >= 0,
+            index,
+            np.asarray(r.action, dtype=np.int64),
+            np.asarray(r.expected_return),
+            np.asarray(r.score),
+            np.asarray(r.projection_index, dtype=np.int64),
+        )

@@ -55,7 +55,7 @@ def guarded(node, name: str):
                 if not response.status.message and response.status.code == Status.OK:
                     response.status = ok()
                 return response
-            except Exception as exc:  # noqa: BLE001 - a service must answer, never crash
+            except Exception as exc:
                 message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
                 response.status = Status(code=_code_for(exc), message=f"{name}: {message}")
                 # (rclpy ties a severity to each logging call site: one call per level)

@@ -31,15 +31,15 @@ from __future__ import annotations
 import math
 
 import rclpy
-from l3_common.caller import ServiceCaller, graph_namespace
-from l3_common.clients import SimClient
-from l3_common.service import guarded
-from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from l3_common.caller import ServiceCaller, graph_namespace
+from l3_common.clients import SimClient
+from l3_common.service import guarded
 from l3_mapper.conversions import mapping_message
 from l3_mapper.core import HebbianSettings, VelocityChangeProbe, learn_mapping
+from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction
 
 
 class MapperNode(Node):
@@ -56,7 +56,9 @@ class MapperNode(Node):
         self.declare_parameter("target_consequences", [1, 3])
         self.mapping = None
         self._domains = ("", "")
-        self._caller = ServiceCaller("mapper_client", namespace=graph_namespace(self.get_namespace()), context=self.context)
+        self._caller = ServiceCaller(
+            "mapper_client", namespace=graph_namespace(self.get_namespace()), context=self.context
+        )
         self.create_service(LearnMapping, "learn", guarded(self, "learn")(self._on_learn))
         self.create_service(MapAction, "map", guarded(self, "map")(self._on_map))
         self.create_service(GetMappingTable, "get_table", guarded(self, "get_table")(self._on_table))
@@ -79,8 +81,12 @@ class MapperNode(Node):
         seed = int(request.seed)
         source = SimClient(self._caller, p("source_sim").value, request.source_domain, settings.parallel, seed)
         target = SimClient(self._caller, p("target_sim").value, request.target_domain, settings.parallel, seed + 1)
-        mapping = learn_mapping(VelocityChangeProbe(source, list(p("source_consequences").value)),
-                                VelocityChangeProbe(target, list(p("target_consequences").value)), settings, seed=seed)
+        mapping = learn_mapping(
+            VelocityChangeProbe(source, list(p("source_consequences").value)),
+            VelocityChangeProbe(target, list(p("target_consequences").value)),
+            settings,
+            seed=seed,
+        )
         self.mapping = mapping
         self._domains = (request.source_domain, request.target_domain)
         self.get_logger().info(f"learned mapping {mapping.table()}")

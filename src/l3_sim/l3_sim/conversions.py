@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import yaml
+
 from l3_common.arrays import flat
 from l3_msgs.msg import BatchAction, BatchState
 

@@ -22,14 +22,14 @@ from __future__ import annotations
 
 import numpy as np
 import rclpy
-from l3_common.arrays import flat
-from l3_common.service import guarded
-from l3_msgs.msg import BatchAction, BatchState
-from l3_msgs.srv import ResetDomain, StepDomain
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from l3_common.arrays import flat
+from l3_common.service import guarded
+from l3_msgs.msg import BatchAction, BatchState
+from l3_msgs.srv import ResetDomain, StepDomain
 from l3_sim.conversions import action_message, parse_options, state_message
 from l3_sim.core import make_domain
 

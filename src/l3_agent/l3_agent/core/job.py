@@ -83,7 +83,7 @@ class LearningJob:
     tile_coding: TileCoderSpec
     domain_options: dict = field(default_factory=dict)
     heuristic: HeuristicSpec = HeuristicSpec()
-    schedule: HeuristicSchedule = HeuristicSchedule()
+    schedule: HeuristicSchedule = field(default_factory=HeuristicSchedule)
     build_cases: tuple[CaseBuildSpec, ...] = ()
     label: str = ""
 
@@ -107,7 +107,10 @@ class LearningJob:
         if isinstance(build, dict):
             build = [build]
         job = cls(
-            domain=domain, trials=trials, episodes=episodes, seed=int(data.pop("seed", 0)),
+            domain=domain,
+            trials=trials,
+            episodes=episodes,
+            seed=int(data.pop("seed", 0)),
             learner=_build(TDSettings, learner, "learner", {"lambda": "lam"}),
             tile_coding=_build(TileCoderSpec, tiles, "tile_coding"),
             domain_options=dict(data.pop("domain_options", None) or {}),
@@ -158,8 +161,12 @@ def make_heuristic(job: LearningJob, retriever: Retriever | None, mapping: np.nd
         return StateRuleHeuristic(HAND_CODED_RULES[spec.rules](), job.tile_coding.num_actions, spec.resolved_kind)
     if retriever is None or mapping is None:
         raise ValueError("a cases heuristic needs a case retriever and an action mapping")
-    return CaseHeuristic(retriever, np.asarray(mapping), None if spec.action_projection is None
-                         else np.asarray(spec.action_projection), spec.resolved_kind)
+    return CaseHeuristic(
+        retriever,
+        np.asarray(mapping),
+        None if spec.action_projection is None else np.asarray(spec.action_projection),
+        spec.resolved_kind,
+    )
 
 
 def execute(

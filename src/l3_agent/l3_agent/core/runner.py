@@ -59,17 +59,21 @@ def run_learning(
     agent: TDAgent,
     episodes: int,
     heuristic: HeuristicSource | None = None,
-    schedule: HeuristicSchedule = HeuristicSchedule(),
+    schedule: HeuristicSchedule | None = None,
     on_episodes: Callable[[EpisodeBatch], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
 ) -> LearningCurves:
     if episodes < 1:
         raise ValueError("episodes must be >= 1")
     n = agent.num_trials
-    sched = ScheduleState(schedule, n)
+    sched = ScheduleState(schedule or HeuristicSchedule(), n)
     kind = heuristic.kind if heuristic is not None else "advantage"
-    curves = LearningCurves(np.zeros((n, episodes)), np.zeros((n, episodes), dtype=np.int64),
-                            np.zeros((n, episodes)), np.zeros((n, episodes)))
+    curves = LearningCurves(
+        np.zeros((n, episodes)),
+        np.zeros((n, episodes), dtype=np.int64),
+        np.zeros((n, episodes)),
+        np.zeros((n, episodes)),
+    )
 
     def mask_for(states: np.ndarray, rows: np.ndarray) -> np.ndarray | None:
         if heuristic is None:
@@ -97,8 +101,9 @@ def run_learning(
         ended = active & (terminated | np.asarray(result.truncated, dtype=bool))
         total += np.where(active, result.rewards, 0.0)
         length += active
-        agent.step(active, result.rewards, terminated, final, mask_for(final, active & ~terminated),
-                   kind, sched.xi, sched.eta)
+        agent.step(
+            active, result.rewards, terminated, final, mask_for(final, active & ~terminated), kind, sched.xi, sched.eta
+        )
         if not ended.any():
             continue
         rows = np.flatnonzero(ended)
@@ -109,8 +114,7 @@ def run_learning(
         curves.xi[rows, cols] = sched.xi[rows]
         curves.heuristic_fraction[rows, cols] = frac
         if on_episodes is not None:
-            on_episodes(EpisodeBatch(rows, cols, total[rows].copy(), length[rows].copy(),
-                                     sched.xi[rows].copy(), frac))
+            on_episodes(EpisodeBatch(rows, cols, total[rows].copy(), length[rows].copy(), sched.xi[rows].copy(), frac))
         sched.end_episodes(ended, total)
         episode[rows] += 1
         total[rows] = 0.0

@@ -162,8 +162,29 @@ def _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides):
 
 
 @njit(cache=True)
-def _start_kernel(which, states, mask, kind, eta, xi, epsilon, order, inv_w, n_til, mem, table,
-                  theta, feats, q, actions, nz, inv, nnz, rng, overrides):
+def _start_kernel(
+    which,
+    states,
+    mask,
+    kind,
+    eta,
+    xi,
+    epsilon,
+    order,
+    inv_w,
+    n_til,
+    mem,
+    table,
+    theta,
+    feats,
+    q,
+    actions,
+    nz,
+    inv,
+    nnz,
+    rng,
+    overrides,
+):
     for i in range(which.shape[0]):
         if not which[i]:
             continue
@@ -174,10 +195,40 @@ def _start_kernel(which, states, mask, kind, eta, xi, epsilon, order, inv_w, n_t
 
 
 @njit(cache=True)
-def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, epsilon,
-                 alpha_per_tile, gamma, lam, bootstrap, watkins, clear_others, max_traces,
-                 order, inv_w, n_til, mem, table, theta, feats, q, actions, nz, val, inv, nnz, floor,
-                 rng, overrides):
+def _step_kernel(
+    active,
+    rewards,
+    terminated,
+    next_states,
+    mask,
+    kind,
+    eta,
+    xi,
+    epsilon,
+    alpha_per_tile,
+    gamma,
+    lam,
+    bootstrap,
+    watkins,
+    clear_others,
+    max_traces,
+    order,
+    inv_w,
+    n_til,
+    mem,
+    table,
+    theta,
+    feats,
+    q,
+    actions,
+    nz,
+    val,
+    inv,
+    nnz,
+    floor,
+    rng,
+    overrides,
+):
     num_actions = feats.shape[1]
     for i in range(active.shape[0]):
         if not active[i]:
@@ -262,30 +313,84 @@ class TDAgent:
             mask = np.zeros((self.num_trials, self.spec.num_actions), dtype=np.bool_)
         return states, np.ascontiguousarray(mask, dtype=np.bool_)
 
-    def start(self, which: np.ndarray, states: np.ndarray, mask: np.ndarray | None, kind: str,
-              xi: np.ndarray, eta: np.ndarray) -> np.ndarray:
+    def start(
+        self, which: np.ndarray, states: np.ndarray, mask: np.ndarray | None, kind: str, xi: np.ndarray, eta: np.ndarray
+    ) -> np.ndarray:
         """Begin an episode in the trials ``which``: clear traces, pick the first action."""
         states, mask = self._check(states, mask)
-        _start_kernel(np.asarray(which, dtype=np.bool_), states, mask, HEURISTIC_KINDS.index(kind),
-                      eta, xi, self.settings.epsilon, self._order, self._inv_w, self.spec.num_tilings,
-                      self.spec.memory_size, self._table, self.theta, self.feats, self.q,
-                      self.actions, self._nz, self._inv, self._nnz, self._rng, self.overrides)
+        _start_kernel(
+            np.asarray(which, dtype=np.bool_),
+            states,
+            mask,
+            HEURISTIC_KINDS.index(kind),
+            eta,
+            xi,
+            self.settings.epsilon,
+            self._order,
+            self._inv_w,
+            self.spec.num_tilings,
+            self.spec.memory_size,
+            self._table,
+            self.theta,
+            self.feats,
+            self.q,
+            self.actions,
+            self._nz,
+            self._inv,
+            self._nnz,
+            self._rng,
+            self.overrides,
+        )
         return self.actions.copy()
 
-    def step(self, active: np.ndarray, rewards: np.ndarray, terminated: np.ndarray,
-             next_states: np.ndarray, mask: np.ndarray | None, kind: str, xi: np.ndarray,
-             eta: np.ndarray) -> np.ndarray:
+    def step(
+        self,
+        active: np.ndarray,
+        rewards: np.ndarray,
+        terminated: np.ndarray,
+        next_states: np.ndarray,
+        mask: np.ndarray | None,
+        kind: str,
+        xi: np.ndarray,
+        eta: np.ndarray,
+    ) -> np.ndarray:
         """Learn from one transition per active trial and return the next actions."""
         s = self.settings
         next_states, mask = self._check(next_states, mask)
-        _step_kernel(np.asarray(active, dtype=np.bool_), np.asarray(rewards, dtype=np.float64),
-                     np.asarray(terminated, dtype=np.bool_), next_states, mask,
-                     HEURISTIC_KINDS.index(kind), eta, xi, s.epsilon,
-                     s.alpha / self.spec.num_tilings, s.gamma, s.effective_lambda, s.bootstrap,
-                     s.algorithm == "q_lambda", s.clear_other_traces, s.max_traces, self._order, self._inv_w,
-                     self.spec.num_tilings, self.spec.memory_size, self._table, self.theta,
-                     self.feats, self.q, self.actions, self._nz, self._val, self._inv, self._nnz,
-                     self._floor, self._rng, self.overrides)
+        _step_kernel(
+            np.asarray(active, dtype=np.bool_),
+            np.asarray(rewards, dtype=np.float64),
+            np.asarray(terminated, dtype=np.bool_),
+            next_states,
+            mask,
+            HEURISTIC_KINDS.index(kind),
+            eta,
+            xi,
+            s.epsilon,
+            s.alpha / self.spec.num_tilings,
+            s.gamma,
+            s.effective_lambda,
+            s.bootstrap,
+            s.algorithm == "q_lambda",
+            s.clear_other_traces,
+            s.max_traces,
+            self._order,
+            self._inv_w,
+            self.spec.num_tilings,
+            self.spec.memory_size,
+            self._table,
+            self.theta,
+            self.feats,
+            self.q,
+            self.actions,
+            self._nz,
+            self._val,
+            self._inv,
+            self._nnz,
+            self._floor,
+            self._rng,
+            self.overrides,
+        )
         return self.actions.copy()
 
     def q_values(self, states: np.ndarray, trial: int) -> np.ndarray:
@@ -294,8 +399,17 @@ class TDAgent:
         if not 0 <= trial < self.num_trials:
             raise ValueError(f"trial {trial} out of range 0..{self.num_trials - 1}")
         out = np.empty((len(states), self.spec.num_actions))
-        _q_many(np.ascontiguousarray(states), self._order, self._inv_w, self.spec.num_tilings,
-                self.spec.memory_size, self.spec.num_actions, self._table, self.theta[trial], out)
+        _q_many(
+            np.ascontiguousarray(states),
+            self._order,
+            self._inv_w,
+            self.spec.num_tilings,
+            self.spec.memory_size,
+            self.spec.num_actions,
+            self._table,
+            self.theta[trial],
+            out,
+        )
         return out
 
     def save(self, path: str | Path) -> None:

@@ -53,11 +53,26 @@ class CaseBase:
 
     def extended(self, problems, actions, expected_returns, scopes=None) -> CaseBase:
         """A copy with the given cases appended."""
-        new = CaseBase(self.name, self.source_domain, self.state_names, self.action_names,
-                       problems, actions, expected_returns, scopes)
+        new = CaseBase(
+            self.name,
+            self.source_domain,
+            self.state_names,
+            self.action_names,
+            problems,
+            actions,
+            expected_returns,
+            scopes,
+        )
         return CaseBase(
-            self.name, self.source_domain, self.state_names, self.action_names,
-            np.vstack([self.problems, new.problems]), np.concatenate([self.actions, new.actions]),
+            self.name,
+            self.source_domain,
+            self.state_names,
+            self.action_names,
+            np.vstack([self.problems, new.problems]),
+            np.concatenate([self.actions, new.actions]),
             np.concatenate([self.expected_returns, new.expected_returns]),
-            np.vstack([self.scopes, new.scopes]), self.construction, dict(self.metadata), self.created,
+            np.vstack([self.scopes, new.scopes]),
+            self.construction,
+            dict(self.metadata),
+            self.created,
         )

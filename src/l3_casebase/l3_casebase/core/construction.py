@@ -99,5 +99,15 @@ def build_case_base(
     meta = {"seed": seed, "samples": len(states)}
     if construction == "best_q":
         meta["best_q_variant"] = best_q_variant
-    return CaseBase(name, source_domain, tuple(state_names), tuple(action_names), states[idx], acts,
-                    returns, scopes, construction, meta)
+    return CaseBase(
+        name,
+        source_domain,
+        tuple(state_names),
+        tuple(action_names),
+        states[idx],
+        acts,
+        returns,
+        scopes,
+        construction,
+        meta,
+    )

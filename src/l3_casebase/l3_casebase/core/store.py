@@ -76,15 +76,29 @@ class CaseStore:
             self._db.execute("DELETE FROM case_bases WHERE name = ?", (case_base.name,))
             self._db.execute(
                 "INSERT INTO case_bases VALUES (?, ?, ?, ?, ?, ?, ?)",
-                (case_base.name, case_base.source_domain, case_base.construction,
-                 json.dumps(list(case_base.state_names)), json.dumps(list(case_base.action_names)),
-                 created, json.dumps(case_base.metadata)),
+                (
+                    case_base.name,
+                    case_base.source_domain,
+                    case_base.construction,
+                    json.dumps(list(case_base.state_names)),
+                    json.dumps(list(case_base.action_names)),
+                    created,
+                    json.dumps(case_base.metadata),
+                ),
             )
             self._db.executemany(
                 "INSERT INTO cases VALUES (?, ?, ?, ?, ?, ?)",
-                [(case_base.name, i, json.dumps(case_base.problems[i].tolist()), int(case_base.actions[i]),
-                  float(case_base.expected_returns[i]), _scope_json(case_base.scopes[i]))
-                 for i in range(len(case_base))],
+                [
+                    (
+                        case_base.name,
+                        i,
+                        json.dumps(case_base.problems[i].tolist()),
+                        int(case_base.actions[i]),
+                        float(case_base.expected_returns[i]),
+                        _scope_json(case_base.scopes[i]),
+                    )
+                    for i in range(len(case_base))
+                ],
             )
         case_base.created = created
         return case_base
@@ -92,17 +106,24 @@ class CaseStore:
     def load(self, name: str) -> CaseBase:
         head = self._db.execute(
             "SELECT source_domain, construction, state_names, action_names, created, metadata "
-            "FROM case_bases WHERE name = ?", (name,)).fetchone()
+            "FROM case_bases WHERE name = ?",
+            (name,),
+        ).fetchone()
         if head is None:
             raise KeyError(f"no case base {name!r} in {self.path}; stored: {self.names()}")
         rows = self._db.execute(
-            "SELECT problem, action, expected_return, scope FROM cases WHERE case_base = ? ORDER BY idx",
-            (name,)).fetchall()
+            "SELECT problem, action, expected_return, scope FROM cases WHERE case_base = ? ORDER BY idx", (name,)
+        ).fetchall()
         state_names = tuple(json.loads(head[2]))
         d = len(state_names)
         return CaseBase(
-            name=name, source_domain=head[0], construction=head[1], state_names=state_names,
-            action_names=tuple(json.loads(head[3])), created=head[4], metadata=json.loads(head[5]),
+            name=name,
+            source_domain=head[0],
+            construction=head[1],
+            state_names=state_names,
+            action_names=tuple(json.loads(head[3])),
+            created=head[4],
+            metadata=json.loads(head[5]),
             problems=np.array([json.loads(r[0]) for r in rows]).reshape(-1, d),
             actions=np.array([r[1] for r in rows], dtype=np.int64),
             expected_returns=np.array([r[2] for r in rows]),
@@ -130,28 +151,51 @@ def export_file(case_base: CaseBase, path: str | Path, file_format: str = "", *,
     path.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "json":
         doc = {
-            "name": case_base.name, "source_domain": case_base.source_domain,
-            "construction": case_base.construction, "state_names": list(case_base.state_names),
-            "action_names": list(case_base.action_names), "created": case_base.created,
+            "name": case_base.name,
+            "source_domain": case_base.source_domain,
+            "construction": case_base.construction,
+            "state_names": list(case_base.state_names),
+            "action_names": list(case_base.action_names),
+            "created": case_base.created,
             "metadata": case_base.metadata,
-            "cases": [{"problem": case_base.problems[i].tolist(), "action": int(case_base.actions[i]),
-                       "action_name": case_base.action_names[case_base.actions[i]],
-                       "expected_return": float(case_base.expected_returns[i]),
-                       "scope": json.loads(_scope_json(case_base.scopes[i]))} for i in range(len(case_base))],
+            "cases": [
+                {
+                    "problem": case_base.problems[i].tolist(),
+                    "action": int(case_base.actions[i]),
+                    "action_name": case_base.action_names[case_base.actions[i]],
+                    "expected_return": float(case_base.expected_returns[i]),
+                    "scope": json.loads(_scope_json(case_base.scopes[i])),
+                }
+                for i in range(len(case_base))
+            ],
         }
         path.write_text(json.dumps(doc, indent=1))
         return path
     with path.open("w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow([*case_base.state_names, "action", "expected_return", *(f"scope_{n}" for n in case_base.state_names)])
+        w.writerow(
+            [*case_base.state_names, "action", "expected_return", *(f"scope_{n}" for n in case_base.state_names)]
+        )
         for i in range(len(case_base)):
-            w.writerow([*map(repr, case_base.problems[i].tolist()), case_base.action_names[case_base.actions[i]],
-                        repr(float(case_base.expected_returns[i])), *map(repr, case_base.scopes[i].tolist())])
+            w.writerow(
+                [
+                    *map(repr, case_base.problems[i].tolist()),
+                    case_base.action_names[case_base.actions[i]],
+                    repr(float(case_base.expected_returns[i])),
+                    *map(repr, case_base.scopes[i].tolist()),
+                ]
+            )
     return path
 
 
-def import_file(path: str | Path, file_format: str = "", *, name: str = "", source_domain: str = "",
-                action_names: tuple[str, ...] = ()) -> CaseBase:
+def import_file(
+    path: str | Path,
+    file_format: str = "",
+    *,
+    name: str = "",
+    source_domain: str = "",
+    action_names: tuple[str, ...] = (),
+) -> CaseBase:
     """Read a case base written by ``export_file`` (CSV needs ``action_names`` only if the
     file names actions the caller wants in a given order)."""
     path = Path(path)
@@ -163,12 +207,16 @@ def import_file(path: str | Path, file_format: str = "", *, name: str = "", sour
             doc = json.loads(path.read_text())
             cases = doc["cases"]
             return CaseBase(
-                name=name or doc["name"], source_domain=source_domain or doc["source_domain"],
-                state_names=tuple(doc["state_names"]), action_names=tuple(doc["action_names"]),
-                problems=[c["problem"] for c in cases], actions=[c["action"] for c in cases],
+                name=name or doc["name"],
+                source_domain=source_domain or doc["source_domain"],
+                state_names=tuple(doc["state_names"]),
+                action_names=tuple(doc["action_names"]),
+                problems=[c["problem"] for c in cases],
+                actions=[c["action"] for c in cases],
                 expected_returns=[c["expected_return"] for c in cases],
                 scopes=[_scope_from(c["scope"]) for c in cases] if cases else None,
-                construction=doc.get("construction", "manual"), metadata=doc.get("metadata", {}),
+                construction=doc.get("construction", "manual"),
+                metadata=doc.get("metadata", {}),
                 created=doc.get("created", ""),
             )
         except (KeyError, TypeError, json.JSONDecodeError) as exc:
@@ -184,11 +232,14 @@ def import_file(path: str | Path, file_format: str = "", *, name: str = "", sour
     try:
         body = rows[1:]
         return CaseBase(
-            name=name or path.stem, source_domain=source_domain, state_names=state_names, action_names=names,
+            name=name or path.stem,
+            source_domain=source_domain,
+            state_names=state_names,
+            action_names=names,
             problems=[[float(v) for v in r[:a]] for r in body],
             actions=[names.index(r[a]) for r in body],
             expected_returns=[float(r[a + 1]) for r in body],
-            scopes=[[float(v) for v in r[a + 2:]] for r in body] if body else None,
+            scopes=[[float(v) for v in r[a + 2 :]] for r in body] if body else None,
         )
     except (ValueError, IndexError) as exc:
         raise ValueError(f"{path}: malformed case row: {exc}") from exc

@@ -120,8 +120,13 @@ def read_out(weights: np.ndarray, bias: float, activation: str = "code") -> np.n
     return mapping.astype(np.int64)
 
 
-def learn_mapping(source: ConsequenceProbe, target: ConsequenceProbe, settings: HebbianSettings,
-                  seed: int | None = None, progress=None) -> ActionMapping:
+def learn_mapping(
+    source: ConsequenceProbe,
+    target: ConsequenceProbe,
+    settings: HebbianSettings,
+    seed: int | None = None,
+    progress=None,
+) -> ActionMapping:
     """Train the Hebbian network by random play in both domains (Algorithm 4)."""
     rng = np.random.default_rng(seed)
     n_source, n_target = len(source.action_names), len(target.action_names)
@@ -139,6 +144,11 @@ def learn_mapping(source: ConsequenceProbe, target: ConsequenceProbe, settings: 
         done += k
         if progress is not None:
             progress(done, settings.iterations)
-    return ActionMapping(tuple(source.action_names), tuple(target.action_names),
-                         read_out(weights, settings.bias, settings.activation), weights,
-                         settings.bias, settings.iterations)
+    return ActionMapping(
+        tuple(source.action_names),
+        tuple(target.action_names),
+        read_out(weights, settings.bias, settings.activation),
+        weights,
+        settings.bias,
+        settings.iterations,
+    )

@@ -53,9 +53,7 @@ def validate_actions(actions: object, num_trials: int, num_actions: int) -> np.n
     arr = arr.astype(np.int64)
     bad = (arr < -1) | (arr >= num_actions)
     if bad.any():
-        raise ValueError(
-            f"action {int(arr[bad][0])} out of range: valid are 0..{num_actions - 1} or -1 (hold)"
-        )
+        raise ValueError(f"action {int(arr[bad][0])} out of range: valid are 0..{num_actions - 1} or -1 (hold)")
     return arr
 
 
