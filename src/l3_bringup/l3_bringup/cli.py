@@ -45,7 +45,7 @@ def cmd_demo(args) -> int:
     import rclpy
 
     from l3_bringup.graph import GraphClient, launch_graph
-    from l3_bringup.pipeline import new_run_dir, run_graph, write_run
+    from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_graph, write_run
 
     exp = Experiment(load_experiment(args.config, _overrides(args)))
     run_dir = new_run_dir(f"{exp.name}-demo", args.runs_dir)
@@ -74,7 +74,7 @@ def cmd_demo(args) -> int:
         doc = write_run(exp, outputs, run_dir, backend="graph")
     finally:
         rclpy.try_shutdown()
-    print(format_table2(doc["algorithms"], PAPER_TABLE2))
+    print(format_table2(algorithm_metrics(doc), PAPER_TABLE2))
     print(f"mapping: {doc['mapping']}")
     print(f"plots: {run_dir / 'plots'}")
     print(run_dir)
@@ -105,7 +105,7 @@ def _one_call_each(client) -> None:
 
 
 def cmd_run(args) -> int:
-    from l3_bringup.pipeline import new_run_dir, run_inprocess, write_run
+    from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_inprocess, write_run
 
     exp = Experiment(load_experiment(args.config, _overrides(args)))
     if args.backend == "graph":
@@ -113,7 +113,7 @@ def cmd_run(args) -> int:
     run_dir = new_run_dir(exp.name, args.runs_dir)
     outputs = run_inprocess(exp, workers=args.workers)
     doc = write_run(exp, outputs, run_dir, backend="inprocess")
-    print(format_table2(doc["algorithms"], PAPER_TABLE2))
+    print(format_table2(algorithm_metrics(doc), PAPER_TABLE2))
     print(run_dir)
     return 0
 

@@ -103,14 +103,17 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         thresholds=[float(t) for t in m.get("thresholds", [])],
     )
     doc = {
-        "experiment": exp.name,
-        "backend": backend,
-        "git_commit": git_commit(),
-        "algorithms": metrics,
-        **{label: entry for label, entry in metrics.items()},
+        **metrics,  # one key per algorithm, as printed
         "mapping": outputs.mapping,
-        "source": {"domain": s["source"]["domain"], "final_mean_return": float(outputs.source_returns[:, -1].mean())},
-        "timings_s": outputs.timings,
+        "run": {
+            "experiment": exp.name,
+            "backend": backend,
+            "git_commit": git_commit(),
+            "algorithms": list(metrics),
+            "source": {"domain": s["source"]["domain"],
+                       "final_mean_return": float(outputs.source_returns[:, -1].mean())},
+            "timings_s": outputs.timings,
+        },
     }
     (run_dir / "config.yaml").write_text(yaml.safe_dump(s, sort_keys=False, allow_unicode=True))
     (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
@@ -141,6 +144,7 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         reference = next((k for k in outputs.target_returns if k.startswith("L3")), exp.baseline)
         plots.t_curves(outputs.target_returns, reference, run_dir / "plots" / "t_test.png")
     table = format_table2(metrics, PAPER_TABLE2)
+    doc["run"]["table"] = table
     mapping_lines = "\n".join(f"| {t} | {src} |" for t, src in outputs.mapping.items())
     (run_dir / "report.md").write_text(
         f"# {exp.name} ({backend})\n\n```\n{table}\n```\n\n## Action mapping\n\n| target | source |\n|---|---|\n"
@@ -149,6 +153,11 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         + "\n"
     )
     return doc
+
+
+def algorithm_metrics(doc: dict) -> dict[str, dict]:
+    """The per-algorithm entries of a metrics.json document."""
+    return {label: doc[label] for label in doc["run"]["algorithms"]}
 
 
 def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: bool = True) -> RunOutputs:

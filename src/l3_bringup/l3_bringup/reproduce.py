@@ -15,7 +15,7 @@ from l3_bringup import plots
 from l3_bringup.experiment import Experiment, load_experiment
 from l3_bringup.inprocess import run_mapping
 from l3_bringup.metrics import PAPER_TABLE2, format_table2
-from l3_bringup.pipeline import new_run_dir, run_inprocess, write_run
+from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_inprocess, write_run
 
 PAPER_TABLE1 = {"neutral": "neutral", "north": "right", "east": "right", "south": "left", "west": "left"}
 
@@ -68,7 +68,7 @@ def _run(config: str, overrides: dict | None, suffix: str, workers: int | None):
 def table2(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
     """Tables 2 and 3: SARSA(λ), HA-SARSA(λ), L3-SARSA(λ) at full size."""
     _, outputs, doc, run_dir = _run(config, overrides, "table2", workers)
-    print(format_table2(doc["algorithms"], PAPER_TABLE2))
+    print(format_table2(algorithm_metrics(doc), PAPER_TABLE2))
     print(f"timings: {json.dumps({k: round(v, 2) for k, v in outputs.timings.items()})}")
     return str(run_dir)
 
@@ -92,7 +92,7 @@ def fig5(config: str = "mountain_car", overrides: dict | None = None, workers: i
         error_bars=False,
         title="Fig. 5: L3-SARSA(λ) with different case bases",
     )
-    print(format_table2(doc["algorithms"]))
+    print(format_table2(algorithm_metrics(doc)))
     return str(run_dir)
 
 
@@ -108,7 +108,7 @@ def fig6(config: str = "mountain_car", overrides: dict | None = None, workers: i
         error_bars=False,
         title="Fig. 6: negative transfer (argmin case base)",
     )
-    print(format_table2(doc["algorithms"]))
+    print(format_table2(algorithm_metrics(doc)))
     return str(run_dir)
 
 
