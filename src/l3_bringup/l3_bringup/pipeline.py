@@ -110,8 +110,10 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
             "backend": backend,
             "git_commit": git_commit(),
             "algorithms": list(metrics),
-            "source": {"domain": s["source"]["domain"],
-                       "final_mean_return": float(outputs.source_returns[:, -1].mean())},
+            "source": {
+                "domain": s["source"]["domain"],
+                "final_mean_return": float(outputs.source_returns[:, -1].mean()),
+            },
             "timings_s": outputs.timings,
         },
     }
