@@ -33,8 +33,6 @@ import threading
 import time
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -42,6 +40,7 @@ from l3_agent.conversions import build_request, parse_start, stats_message
 from l3_agent.core.job import LearningJob, execute
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import CaseRetriever, SimClient
+from l3_common.lifecycle import spin_node
 from l3_common.service import guarded
 from l3_msgs.msg import EpisodeStats, ExperimentStatus, Status
 from l3_msgs.srv import BuildCaseBase, ExperimentControl, GetMappingTable
@@ -194,17 +193,7 @@ class AgentNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = AgentNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(AgentNode, args)
 
 
 if __name__ == "__main__":

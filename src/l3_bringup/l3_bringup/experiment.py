@@ -13,7 +13,7 @@ from pathlib import Path
 
 import yaml
 
-from l3_agent.core.job import CaseBuildSpec, LearningJob
+from l3_agent.core.job import LearningJob
 from l3_casebase.core import required_samples
 
 CONFIG_DIR = Path(__file__).resolve().parent.parent / "config"
@@ -125,6 +125,3 @@ class Experiment:
             heuristic.setdefault("action_projection", s["target"].get("action_projection"))
         job["label"] = label
         return LearningJob.from_dict(job)
-
-    def build_spec(self, construction: str) -> CaseBuildSpec:
-        return next(b for b in self.source_job(self.constructions()).build_cases if b.construction == construction)

@@ -25,7 +25,6 @@ from l3_agent.core.job import LearningJob, job_to_dict
 from l3_agent.core.runner import LearningCurves
 from l3_casebase.core import CaseBase
 from l3_common.caller import ServiceCaller
-from l3_common.service import PeerUnavailable
 from l3_common.shm import clean_stale_shm
 from l3_msgs.srv import DescribeCaseBase, ExperimentControl, LearnMapping, ListCases
 
@@ -173,6 +172,3 @@ class GraphClient:
 
 def curves_of(result: dict) -> LearningCurves:
     return LearningCurves.from_dict(result["curves"])
-
-
-__all__ = ["Graph", "GraphClient", "PeerUnavailable", "curves_of", "launch_graph"]

@@ -57,8 +57,11 @@ def table1(config: str = "mountain_car", seeds: int = 10, overrides: dict | None
     return str(run_dir)
 
 
-def _run(config: str, overrides: dict | None, suffix: str, workers: int | None):
-    exp = Experiment(load_experiment(config, overrides))
+def _run(config: str, overrides: dict | None, suffix: str, workers: int | None, algorithms: dict | None = None):
+    settings = load_experiment(config, overrides)
+    if algorithms is not None:
+        settings["algorithms"] = algorithms
+    exp = Experiment(settings)
     run_dir = new_run_dir(f"{exp.name}-{suffix}")
     outputs = run_inprocess(exp, workers=workers)
     doc = write_run(exp, outputs, run_dir, backend="inprocess")
@@ -73,43 +76,36 @@ def table2(config: str = "mountain_car", overrides: dict | None = None, workers:
     return str(run_dir)
 
 
-def _case_base_variants(constructions: list[str], extra: dict | None = None) -> dict:
-    algos = {"SARSA(λ)": {"heuristic": {"type": "none"}}}
+def _case_base_figure(
+    name: str, constructions: list[str], title: str, config: str, overrides: dict | None, workers: int | None
+) -> str:
+    """SARSA(λ) and L3-SARSA(λ) with each named case-base construction (Figs. 5, 6)."""
+    algorithms = {"SARSA(λ)": {"heuristic": {"type": "none"}}}
     for c in constructions:
-        algos[f"L3-SARSA(λ) {c}"] = {"heuristic": {"type": "cases"}, "case_base": {"construction": c}}
-    return {"algorithms": algos, **(extra or {})}
+        algorithms[f"L3-SARSA(λ) {c}"] = {"heuristic": {"type": "cases"}, "case_base": {"construction": c}}
+    _, outputs, doc, run_dir = _run(config, overrides, name, workers, algorithms)
+    plots.learning_curves(outputs.target_returns, run_dir / "plots" / f"{name}.png", error_bars=False, title=title)
+    print(format_table2(algorithm_metrics(doc)))
+    return str(run_dir)
 
 
 def fig5(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
     """Fig. 5: L3-SARSA(λ) with the argmax, non-worst and best-Q case bases."""
-    from l3_bringup.experiment import deep_merge
-
-    over = deep_merge(_case_base_variants(["argmax", "non_worst", "best_q"]), overrides or {})
-    _, outputs, doc, run_dir = _run(config, over, "fig5", workers)
-    plots.learning_curves(
-        outputs.target_returns,
-        run_dir / "plots" / "fig5_case_bases.png",
-        error_bars=False,
-        title="Fig. 5: L3-SARSA(λ) with different case bases",
+    return _case_base_figure(
+        "fig5",
+        ["argmax", "non_worst", "best_q"],
+        "Fig. 5: L3-SARSA(λ) with different case bases",
+        config,
+        overrides,
+        workers,
     )
-    print(format_table2(algorithm_metrics(doc)))
-    return str(run_dir)
 
 
 def fig6(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
     """Fig. 6: negative transfer with the argmin case base."""
-    from l3_bringup.experiment import deep_merge
-
-    over = deep_merge(_case_base_variants(["argmin"]), overrides or {})
-    _, outputs, doc, run_dir = _run(config, over, "fig6", workers)
-    plots.learning_curves(
-        outputs.target_returns,
-        run_dir / "plots" / "fig6_negative_transfer.png",
-        error_bars=False,
-        title="Fig. 6: negative transfer (argmin case base)",
+    return _case_base_figure(
+        "fig6", ["argmin"], "Fig. 6: negative transfer (argmin case base)", config, overrides, workers
     )
-    print(format_table2(algorithm_metrics(doc)))
-    return str(run_dir)
 
 
 COMMANDS = {"table1": table1, "table2": table2, "fig5": fig5, "fig6": fig6}

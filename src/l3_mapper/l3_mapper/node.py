@@ -30,12 +30,11 @@ from __future__ import annotations
 
 import math
 
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import SimClient
+from l3_common.lifecycle import spin_node
 from l3_common.service import guarded
 from l3_mapper.conversions import mapping_message
 from l3_mapper.core import HebbianSettings, VelocityChangeProbe, learn_mapping
@@ -115,17 +114,7 @@ class MapperNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = MapperNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(MapperNode, args)
 
 
 if __name__ == "__main__":

@@ -21,12 +21,11 @@ Parameters:
 from __future__ import annotations
 
 import numpy as np
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from l3_common.arrays import flat
+from l3_common.lifecycle import spin_node
 from l3_common.service import guarded
 from l3_msgs.msg import BatchAction, BatchState
 from l3_msgs.srv import ResetDomain, StepDomain
@@ -106,17 +105,7 @@ class SimNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = SimNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+    spin_node(SimNode, args)
 
 
 if __name__ == "__main__":

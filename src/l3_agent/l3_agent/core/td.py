@@ -24,7 +24,6 @@ The heuristic ``H`` arrives as a boolean mask of favoured actions per trial and 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 from numba import njit
@@ -133,13 +132,19 @@ def _q_row(i, theta, feats, q):
 
 
 @njit(cache=True)
+def _qmax(i, q):
+    best = q[i, 0]
+    for a in range(1, q.shape[1]):
+        if q[i, a] > best:
+            best = q[i, a]
+    return best
+
+
+@njit(cache=True)
 def _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides):
     """HARL action choice (Eq. 3) for trial i; counts decisions the heuristic overrode."""
     num_actions = q.shape[1]
-    qmax = q[i, 0]
-    for a in range(1, num_actions):
-        if q[i, a] > qmax:
-            qmax = q[i, a]
+    qmax = _qmax(i, q)
     if epsilon > 0.0 and next_uniform(rng, i) < epsilon:
         return int(next_uniform(rng, i) * num_actions)
     best = -1
@@ -251,10 +256,7 @@ def _step_kernel(
         nxt = a
         if not terminated[i]:
             nxt = _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides)
-            qmax = q[i, 0]
-            for b in range(1, num_actions):
-                if q[i, b] > qmax:
-                    qmax = q[i, b]
+            qmax = _qmax(i, q)
             greedy = q[i, nxt] == qmax
             delta += gamma * (q[i, nxt] if bootstrap == 0 else qmax)
         _update_and_decay(i, alpha_per_tile * delta, gamma * lam, theta, nz, val, inv, nnz, floor)
@@ -411,13 +413,3 @@ class TDAgent:
             out,
         )
         return out
-
-    def save(self, path: str | Path) -> None:
-        np.savez_compressed(path, theta=self.theta)
-
-    def load_weights(self, path: str | Path) -> None:
-        with np.load(path) as data:
-            theta = data["theta"]
-        if theta.shape != self.theta.shape:
-            raise ValueError(f"weights in {path} have shape {theta.shape}, expected {self.theta.shape}")
-        self.theta[...] = theta
