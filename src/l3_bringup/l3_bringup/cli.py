@@ -43,9 +43,11 @@ def _overrides(args) -> dict:
 
 def cmd_demo(args) -> int:
     import rclpy
+    import yaml
 
     from l3_bringup.graph import GraphClient, launch_graph
     from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_graph, write_run
+    from l3_bringup.recorder import BagWriter, run_metadata, start_recorder, wait_until_quiet
 
     exp = Experiment(load_experiment(args.config, _overrides(args)))
     run_dir = new_run_dir(f"{exp.name}-demo", args.runs_dir)
@@ -64,13 +66,19 @@ def cmd_demo(args) -> int:
                 flush=True,
             )
             client = GraphClient(namespace)
+            bag = BagWriter(run_dir / "bag", run_metadata(yaml.safe_dump(exp.settings, allow_unicode=True)))
+            recorder, stop_recorder = start_recorder(namespace, bag)
             try:
                 for name in client.wait_for_graph():
                     print(f"  discovered {name}", flush=True)
                 _one_call_each(client)
+                _wait_for_recorder(recorder, namespace)
                 outputs = run_graph(exp, client, workers=args.workers)
+                wait_until_quiet(bag)
             finally:
+                stop_recorder()
                 client.destroy()
+            print(f"recorded {sum(bag.counts.values())} messages on {len(bag.counts)} topics to {bag.path}")
         doc = write_run(exp, outputs, run_dir, backend="graph")
     finally:
         rclpy.try_shutdown()
@@ -79,6 +87,30 @@ def cmd_demo(args) -> int:
     print(f"plots: {run_dir / 'plots'}")
     print(run_dir)
     return 0
+
+
+RECORDED_TOPICS = (
+    "source/state",
+    "source/action",
+    "target/state",
+    "target/action",
+    "agent/episode_stats",
+    "agent/status",
+)
+
+
+def _wait_for_recorder(recorder, namespace: str, timeout_s: float = 30.0) -> None:
+    """Block until the recorder is subscribed and matched to every topic of the graph."""
+    import time
+
+    wanted = {f"/{namespace}/{t}" for t in RECORDED_TOPICS}
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        subs = recorder.subscriptions_by_topic
+        if wanted <= set(subs) and all(subs[t].get_publisher_count() > 0 for t in wanted):
+            return
+        time.sleep(0.05)
+    raise TimeoutError(f"recorder did not match all of {sorted(wanted)} within {timeout_s:.0f} s")
 
 
 def _one_call_each(client) -> None:

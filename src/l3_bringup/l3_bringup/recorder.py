@@ -1,0 +1,135 @@
+"""Record every topic of a graph namespace to MCAP in the rosbag2 layout.
+
+``BagWriter`` (no rclpy) wraps the maintained ``rosbags`` writer: rosbag2 version 9
+(``metadata.yaml`` + ``.mcap``), MCAP storage with zstd file compression, ``cdr``
+serialisation, ``ros2msg`` schemas with nested definitions and fully qualified type names
+(the L3 interfaces are registered from the installed ``.msg`` files). It refuses to overwrite
+an existing bag and stores the run configuration (settings, seeds, versions, git commit) in
+the bag's custom metadata.
+
+``Recorder`` is the ROS side: a node that subscribes (raw CDR, reliable) to every topic below
+the namespace as it appears, and hands each message to the writer with its receive time.
+"""
+
+from __future__ import annotations
+
+import importlib
+import threading
+from pathlib import Path
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+
+def l3_typestore():
+    """The ROS 2 Jazzy type store plus the l3_msgs messages (from the installed .msg files)."""
+    from ament_index_python.packages import get_package_share_directory
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    types = {}
+    for path in sorted((Path(get_package_share_directory("l3_msgs")) / "msg").glob("*.msg")):
+        types.update(get_types_from_msg(path.read_text(), f"l3_msgs/msg/{path.stem}"))
+    store.register(types)
+    return store
+
+
+class BagWriter:
+    def __init__(self, path: str | Path, metadata: dict[str, str] | None = None, typestore=None):
+        self.path = Path(path)
+        if self.path.exists():
+            raise FileExistsError(f"bag {self.path} already exists; refusing to overwrite it")
+        self.typestore = typestore or l3_typestore()
+        self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        for key, value in (metadata or {}).items():
+            self._writer.set_custom_data(key, value)
+        self._writer.open()
+        self._connections: dict[str, object] = {}
+        self.counts: dict[str, int] = {}
+        self._lock = threading.Lock()
+
+    def write(self, topic: str, msgtype: str, timestamp_ns: int, data: bytes) -> None:
+        with self._lock:
+            conn = self._connections.get(topic)
+            if conn is None:
+                conn = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+                self._connections[topic] = conn
+                self.counts[topic] = 0
+            self._writer.write(conn, timestamp_ns, data)
+            self.counts[topic] += 1
+
+    def close(self) -> None:
+        with self._lock:
+            self._writer.close()
+
+
+def run_metadata(settings_yaml: str) -> dict[str, str]:
+    """What a bag's custom metadata records about the run that made it."""
+    import platform
+    from importlib import metadata
+
+    from l3_bringup.pipeline import git_commit
+
+    versions = {pkg: metadata.version(pkg) for pkg in ("numpy", "numba", "rosbags", "mcap")}
+    return {
+        "l3.settings_yaml": settings_yaml,
+        "l3.git_commit": git_commit(),
+        "l3.python": platform.python_version(),
+        "l3.versions": " ".join(f"{k}={v}" for k, v in versions.items()),
+    }
+
+
+def wait_until_quiet(bag: BagWriter, quiet_s: float = 0.5, timeout_s: float = 30.0) -> None:
+    """Return once no message arrived for ``quiet_s`` (the tail of the run is in the bag)."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    last = dict(bag.counts)
+    while time.monotonic() < deadline:
+        time.sleep(quiet_s)
+        now = dict(bag.counts)
+        if now == last:
+            return
+        last = now
+
+
+def start_recorder(namespace: str, bag: BagWriter, *, context=None, period_s: float = 0.2):
+    """A recorder node for ``/<namespace>`` spinning in a thread; returns (node, stop)."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+    prefix = "/" + namespace.strip("/") + "/"
+    node = Node("l3_recorder", context=context, use_global_arguments=False)
+    subscribed: dict[str, object] = {}
+
+    def discover() -> None:
+        for topic, types in node.get_topic_names_and_types():
+            if topic.startswith(prefix) and topic not in subscribed and types:
+                msgtype = types[0]
+
+                def on_message(data, topic=topic, msgtype=msgtype):
+                    bag.write(topic, msgtype, node.get_clock().now().nanoseconds, data)
+
+                subscribed[topic] = node.create_subscription(_message_class(msgtype), topic, on_message, qos, raw=True)
+
+    node.create_timer(period_s, discover)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    thread = threading.Thread(target=executor.spin, daemon=True)
+    thread.start()
+
+    def stop() -> None:
+        executor.shutdown(timeout_sec=5.0)
+        thread.join(timeout=5.0)
+        node.destroy_node()
+        bag.close()
+
+    node.subscriptions_by_topic = subscribed
+    return node, stop
+
+
+def _message_class(msgtype: str):
+    """``pkg/msg/Name`` -> the generated Python class."""
+    package, kind, name = msgtype.split("/")
+    return getattr(importlib.import_module(f"{package}.{kind}"), name)
