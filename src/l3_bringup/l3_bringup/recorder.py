@@ -1,7 +1,7 @@
 """Record every topic of a graph namespace to MCAP in the rosbag2 layout.
 
 ``BagWriter`` (no rclpy) wraps the maintained ``rosbags`` writer: rosbag2 version 9
-(``metadata.yaml`` + ``.mcap``), MCAP storage with zstd file compression, ``cdr``
+(``metadata.yaml`` + ``.mcap``), chunked MCAP storage (uncompressed for now), ``cdr``
 serialisation, ``ros2msg`` schemas with nested definitions and fully qualified type names
 (the L3 interfaces are registered from the installed ``.msg`` files). It refuses to overwrite
 an existing bag and stores the run configuration (settings, seeds, versions, git commit) in

@@ -20,11 +20,20 @@ class ServiceCaller:
     def __init__(self, name: str, *, namespace: str = "", context=None, timeout_s: float = 30.0):
         # use_global_arguments=False: a process-wide `-r __ns:=...` remap (ros2 run, launch) must
         # not move this helper node into the host node's namespace.
-        self.node = Node(name, namespace=namespace, context=context, use_global_arguments=False)
+        # No parameter services, no rosout: every entity of this node is in each spin's wait set.
+        self.node = Node(
+            name,
+            namespace=namespace,
+            context=context,
+            use_global_arguments=False,
+            start_parameter_services=False,
+            enable_rosout=False,
+        )
         self.executor = SingleThreadedExecutor(context=context)
         self.executor.add_node(self.node)
         self.timeout_s = timeout_s
         self._clients: dict[str, object] = {}
+        self._ready: set[str] = set()
 
     def client(self, srv_type, name: str):
         if name not in self._clients:
@@ -42,8 +51,9 @@ class ServiceCaller:
     def call(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True):
         """Call and return the response; raise PeerUnavailable / RemoteError on failure."""
         client = self.client(srv_type, name)
-        if not client.service_is_ready():
+        if name not in self._ready:  # (a graph query: only until the service was seen once)
             self.wait_for(srv_type, name, timeout_s)
+            self._ready.add(name)
         future = client.call_async(request)
         deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
         while not future.done():
