@@ -47,6 +47,7 @@ class TDSettings:
     max_traces: int = 1000
     clear_other_traces: bool = True
     initial_weight_noise: float = 0.0  # paper: "randomly initiated"; authors' code: theta = 0
+    weight_dtype: str = "float64"  # authors' C code keeps theta and Q in float32
 
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
@@ -55,6 +56,8 @@ class TDSettings:
             raise ValueError("epsilon must lie in [0, 1]")
         if not 0.0 <= self.gamma <= 1.0 or not 0.0 <= self.lam <= 1.0:
             raise ValueError("gamma and lambda must lie in [0, 1]")
+        if self.weight_dtype not in ("float64", "float32"):
+            raise ValueError("weight_dtype must be 'float64' or 'float32'")
         if self.alpha <= 0 or self.max_traces < 1 or self.trace_floor <= 0:
             raise ValueError("alpha, max_traces and trace_floor must be positive")
 
@@ -291,9 +294,10 @@ class TDAgent:
         n, m, a, t = num_trials, spec.memory_size, spec.num_actions, spec.num_tilings
         noise = settings.initial_weight_noise
         rng = np.random.default_rng(seed)
-        self.theta = rng.uniform(-noise, noise, (n, m)) if noise > 0 else np.zeros((n, m))
+        theta = rng.uniform(-noise, noise, (n, m)) if noise > 0 else np.zeros((n, m))
+        self.theta = theta.astype(settings.weight_dtype)
         self.feats = np.zeros((n, a, t), dtype=np.int64)
-        self.q = np.zeros((n, a))
+        self.q = np.zeros((n, a), dtype=settings.weight_dtype)
         self.actions = np.zeros(n, dtype=np.int64)
         self._nz = np.zeros((n, settings.max_traces), dtype=np.int64)  # traced tiles
         self._val = np.zeros((n, settings.max_traces))  # their trace values
