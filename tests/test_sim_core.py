@@ -107,3 +107,14 @@ def test_bad_input_is_named():
         make_domain("cartpole")
     with pytest.raises(ValueError, match="unknown mountain-car setting"):
         make_domain("mountain_car_2d", thrust_scale=2)
+
+
+def test_walls_none_keeps_pushing_into_the_wall_as_the_float32_c_code():
+    env = make_domain("mountain_car_2d", 1, inelastic_walls="none")
+    env._pos[0] = -1.19
+    env._vel[0] = -0.05
+    r = env.step(np.array([1]))
+    x, v = r.final_states[0]
+    assert x == -1.2 and v < 0  # pinned at the wall, velocity not zeroed
+    r = env.step(np.array([1]))
+    assert r.final_states[0][0] == -1.2 and r.final_states[0][1] > v  # gravity slowly turns it

@@ -13,6 +13,9 @@ source:                         # Stage 1: learn 2D mountain car with SARSA(lamb
     position_max: 0.6           # paper Eq. 9 clips at 0.5
     start: fixed                # fixed (-0.5, 0) as Sutton's code | uniform | gym
     max_steps: 10000
+    inelastic_walls: none       # as Sutton's C code runs: its float32 state never equals the
+                                # double bound -1.2, so the left wall never zeroes the velocity
+                                # (the book's text: left)
   episodes: 200
   learner: {algorithm: sarsa_lambda, alpha: 0.5, lambda: 0.9, gamma: 1.0, epsilon: 0.0}
   tile_coding: {num_tilings: 10, memory_size: 10000, tile_widths: [0.2125, 0.0175], num_actions: 3}
@@ -40,7 +43,8 @@ target:                         # Stage 3: learn 3D mountain car
     thrust: 0.001
     start: fixed                # (-0.5, -0.5, 0, 0) as mcar3D.cpp
     max_steps: 5000             # learn3D.cpp MAX_STEPS
-    inelastic_walls: both
+    inelastic_walls: none       # as mcar3D.cpp runs (float32 state == double bound never holds);
+                                # its intent and Partalas's RL-Glue code: both
   episodes: 1000                # paper 1000 (the code runs 1100)
   learner: {algorithm: sarsa_lambda, alpha: 0.2, lambda: 0.95, gamma: 1.0, epsilon: 0.0,
             initial_weight_noise: 0.0}   # paper: "randomly initiated"; code: 0

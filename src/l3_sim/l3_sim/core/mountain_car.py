@@ -45,13 +45,16 @@ class MountainCarSettings:
     max_steps: int = 10_000  # 2D source (paper Sec. 5.1); the 3D default is 5000 (learn3D.cpp)
     start: str = "fixed"  # fixed | uniform (S&B 1998: whole ranges) | gym (x ~ U[-0.6,-0.4])
     start_position: float = -0.5  # Sutton's MCarInit / the authors' mcar3D.cpp
-    inelastic_walls: str = "left"  # left | both (Partalas/authors' 3D: both)
+    # left | both (Partalas's intent) | none: the authors' mcar3D.cpp keeps the state in float32
+    # and compares it with the double bounds (x == 0.6), which never holds, so no wall there
+    # ever zeroes a velocity (the car stays pinned while its velocity pushes into the wall)
+    inelastic_walls: str = "left"
 
     def __post_init__(self) -> None:
         if self.start not in START_MODES:
             raise ValueError(f"unknown start mode {self.start!r}; expected one of {START_MODES}")
-        if self.inelastic_walls not in ("left", "both"):
-            raise ValueError("inelastic_walls must be 'left' or 'both'")
+        if self.inelastic_walls not in ("left", "both", "none"):
+            raise ValueError("inelastic_walls must be 'left', 'both' or 'none'")
         if self.max_steps < 1:
             raise ValueError("max_steps must be >= 1")
 
@@ -136,7 +139,8 @@ class MountainCar:
         pos, vel = self._pos, self._vel
         new_vel = np.clip(vel + s.thrust * push - s.gravity * np.cos(3.0 * pos), -s.velocity_max, s.velocity_max)
         new_pos = np.clip(pos + new_vel, s.position_min, s.position_max)
-        new_vel[(new_pos == s.position_min) & (new_vel < 0.0)] = 0.0
+        if s.inelastic_walls != "none":
+            new_vel[(new_pos == s.position_min) & (new_vel < 0.0)] = 0.0
         if s.inelastic_walls == "both":
             new_vel[(new_pos == s.position_max) & (new_vel > 0.0)] = 0.0
         pos[moving] = new_pos[moving]
