@@ -70,3 +70,13 @@ class NodeSpinner:
         for node in self.nodes:
             node.destroy_node()
         self._thread.join(timeout=5.0)
+
+
+def mc_learn_request(**fields):
+    """A LearnMapping request 2D -> 3D mountain car; NaN fields take the mapper's parameters."""
+    import math
+
+    from l3_msgs.srv import LearnMapping
+
+    base = dict(source_domain="mountain_car_2d", target_domain="mountain_car_3d", learning_rate=math.nan, bias=math.nan)
+    return LearnMapping.Request(**{**base, **fields})

@@ -11,6 +11,8 @@ pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip("rclpy")
 
+from ros_harness import mc_learn_request  # noqa: E402
+
 from l3_common.service import RemoteError  # noqa: E402
 from l3_msgs.msg import Case, Status  # noqa: E402
 from l3_msgs.srv import (  # noqa: E402
@@ -185,15 +187,7 @@ def test_mapper_learns_table1_through_two_sim_nodes(graph, caller):
     r = caller.call(
         LearnMapping,
         "/t5/mapper/learn",
-        LearnMapping.Request(
-            source_domain="mountain_car_2d",
-            target_domain="mountain_car_3d",
-            iterations=500_000,
-            learning_rate=math.nan,
-            bias=math.nan,
-            parallel=5000,
-            seed=3,
-        ),
+        mc_learn_request(iterations=500_000, parallel=5000, seed=3),
         timeout_s=120,
     )
     table = dict(
@@ -217,13 +211,7 @@ def test_mapper_reports_missing_sim_as_unavailable(graph, caller):
     r = caller.call(
         LearnMapping,
         "/t6/mapper/learn",
-        LearnMapping.Request(
-            source_domain="mountain_car_2d",
-            target_domain="mountain_car_3d",
-            iterations=10,
-            learning_rate=math.nan,
-            bias=math.nan,
-        ),
+        mc_learn_request(iterations=10),
         check=False,
     )
     assert r.status.code == Status.UNAVAILABLE and "not available" in r.status.message

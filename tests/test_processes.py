@@ -11,7 +11,7 @@ import pytest
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 
-from ros_harness import wait_until  # noqa: E402
+from ros_harness import mc_learn_request, wait_until  # noqa: E402
 
 from l3_msgs.msg import Status  # noqa: E402
 from l3_msgs.srv import (  # noqa: E402
@@ -68,15 +68,7 @@ def test_executables_discover_each_other_and_answer(ros_context, tmp_path):
         learned = c.call(
             LearnMapping,
             "/proc/mapper/learn",
-            LearnMapping.Request(
-                source_domain="mountain_car_2d",
-                target_domain="mountain_car_3d",
-                iterations=500_000,
-                learning_rate=math.nan,
-                bias=math.nan,
-                parallel=5000,
-                seed=0,
-            ),
+            mc_learn_request(iterations=500_000, parallel=5000, seed=0),
             timeout_s=120,
         ).mapping
         assert np.asarray(learned.target_to_source).tolist() == [1, 0, 2, 0, 2]

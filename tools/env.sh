@@ -5,8 +5,10 @@ _l3_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 _l3_venv="$_l3_root/.venv"
 if [ "${ROS_DISTRO:-}" != "jazzy" ]; then
   # PyPI wheels: the venv prefix is the ROS prefix (install/setup.bash does not chain to it).
-  export AMENT_PREFIX_PATH="$_l3_venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
-  export CMAKE_PREFIX_PATH="$_l3_venv${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}"
+  case ":${AMENT_PREFIX_PATH:-}:" in *":$_l3_venv:"*) ;; *)
+    export AMENT_PREFIX_PATH="$_l3_venv${AMENT_PREFIX_PATH:+:$AMENT_PREFIX_PATH}"
+    export CMAKE_PREFIX_PATH="$_l3_venv${CMAKE_PREFIX_PATH:+:$CMAKE_PREFIX_PATH}" ;;
+  esac
 fi
 export PATH="$_l3_venv/bin:$PATH"
 export VIRTUAL_ENV="$_l3_venv"

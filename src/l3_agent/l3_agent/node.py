@@ -123,7 +123,6 @@ class AgentNode(Node):
     def _execute(self, caller: ServiceCaller, stage: str, job: LearningJob) -> dict:
         sim = self.get_parameter("source_sim" if stage == "source" else "target_sim").value
         env = SimClient(caller, sim, job.domain, job.trials, job.seed, job.domain_options)
-        env.describe()
         retriever = mapping = None
         if job.heuristic.type == "cases":
             h = job.heuristic

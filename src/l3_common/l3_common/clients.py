@@ -65,10 +65,6 @@ class SimClient:
         self._configured = True
         return _Reset(rows(response.states, self.dimension, "states", count=self.num_trials))
 
-    def describe(self) -> None:
-        if not self._configured:
-            self.reset()
-
     def step(self, actions: np.ndarray) -> _Step:
         if not self._configured:
             raise RuntimeError("SimClient.step before reset")
