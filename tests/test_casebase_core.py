@@ -54,7 +54,7 @@ def brute_force(cb, problems, projections, similarity, threshold):
         key = (lambda t: (-t[0], t[1], t[2])) if similarity == "gaussian" else (lambda t: (t[0], t[1], t[2]))
         s, k, i = min(scored, key=key)
         ok = (s >= threshold and s > 0) if similarity == "gaussian" else s <= threshold
-        best.append((i if ok else -1, k))
+        best.append((i, k, s) if ok else (-1, -1, 0.0 if similarity == "gaussian" else np.inf))
     return best
 
 
@@ -75,9 +75,34 @@ def test_retrieval_equals_brute_force(similarity, threshold):
     projections = np.array([[0, 1], [2, 3]])
     got = retrieve(cb, problems, similarity=similarity, threshold=threshold, projections=projections)
     expected = brute_force(cb, problems, projections, similarity, threshold)
-    assert got.case_index.tolist() == [i for i, _ in expected]
-    assert got.projection_index.tolist() == [k for _, k in expected]
+    assert got.case_index.tolist() == [i for i, _, _ in expected]
+    assert got.projection_index.tolist() == [k for _, k, _ in expected]
+    np.testing.assert_allclose(got.score, [s for _, _, s in expected], rtol=1e-12)
     assert 0 < got.found.sum() < len(problems)  # the threshold matters in this sample
+
+
+@pytest.mark.parametrize("similarity", ["manhattan", "euclidean", "gaussian"])
+def test_tree_search_equals_brute_force_with_ties_and_per_case_scopes(similarity):
+    """Many cases on a coarse lattice (exact ties everywhere), duplicates, varying scopes."""
+    rng = np.random.default_rng(7)
+    lattice = rng.integers(0, 12, (3000, 2)) * np.array([0.1, 0.01])
+    scopes = rng.choice([0.05, 0.1, 0.3], size=(3000, 1)) * np.array([1.0, 0.1])
+    cb = CaseBase(
+        "t", "mountain_car_2d", ("x", "x_dot"), ("l", "n", "r"), lattice, np.arange(3000) % 3, np.zeros(3000), scopes
+    )
+    problems = np.vstack(
+        [
+            rng.integers(0, 12, (150, 4)) * np.array([0.1, 0.01] * 2),
+            rng.uniform(-0.2, 1.3, (150, 4)) * np.array([1.0, 0.1] * 2),
+        ]
+    )
+    projections = np.array([[0, 1], [2, 3]])
+    threshold = {"manhattan": 0.1, "euclidean": 0.08, "gaussian": 0.97}[similarity]
+    got = retrieve(cb, problems, similarity=similarity, threshold=threshold, projections=projections)
+    expected = brute_force(cb, problems, projections, similarity, threshold)
+    assert got.case_index.tolist() == [i for i, _, _ in expected]
+    assert got.projection_index.tolist() == [k for _, k, _ in expected]
+    assert 0 < got.found.sum() < len(problems)
 
 
 def test_eq11_picks_the_nearer_axis():

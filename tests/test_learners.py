@@ -202,7 +202,7 @@ def test_agent_rejects_bad_states():
 def test_float32_weights_as_in_the_authors_code():
     agent = TDAgent(SPEC2, TDSettings(alpha=0.5, lam=0.9, weight_dtype="float32"), 2, seed=0)
     curves = run_learning(make_domain("mountain_car_2d", 2, seed=0), agent, 3)
-    assert agent.theta.dtype == np.float32 and agent.q.dtype == np.float32
+    assert agent.theta.dtype == np.float32 and agent.learners.q.dtype == np.float32
     assert curves.steps[:, 2].max() < curves.steps[:, 0].max()  # it learns
     with pytest.raises(ValueError, match="weight_dtype"):
         TDSettings(weight_dtype="float16")

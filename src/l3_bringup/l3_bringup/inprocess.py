@@ -1,20 +1,20 @@
 """The in-process backend: every stage calls the package cores directly (fast batch runs).
 
-Target learners run in parallel worker processes (one per core by default); each worker
-builds its own domain and case-base view from the stage outputs, so results do not depend
-on the number of workers.
+Learning jobs on domains with compiled physics run on the batch engine (``engine.py``), the
+trials of a job spread over ``workers`` threads (default: one per core); other domains run
+through the lockstep runner. Results do not depend on the number of workers.
 """
 
 from __future__ import annotations
 
-import multiprocessing as mp
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
-from l3_agent.core.job import LearningJob, execute
-from l3_agent.core.runner import LearningCurves
+from l3_agent.core.job import JobResult, LearningJob, execute
+from l3_agent.core.runner import EpisodeBatch, LearningCurves
+from l3_bringup.engine import execute_batch, supports
 from l3_bringup.progress import EpisodeProgress
 from l3_casebase.core import CaseBase, build_case_base, retrieve
 from l3_mapper.core import ActionMapping, HebbianSettings, VelocityChangeProbe, learn_mapping
@@ -27,10 +27,28 @@ class SourceOutput:
     case_bases: dict[str, CaseBase]  # by construction
 
 
-def run_source(job: LearningJob, source_domain: str, *, progress: bool = True) -> SourceOutput:
+def run_job(
+    job: LearningJob,
+    case_base: CaseBase | None = None,
+    mapping: np.ndarray | None = None,
+    *,
+    workers: int | None = None,
+    on_episodes: Callable[[EpisodeBatch], None] | None = None,
+) -> JobResult:
+    """One learning job in this process: the batch engine when the domain is compiled."""
+    env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
+    if supports(env):
+        return execute_batch(job, env, case_base=case_base, mapping=mapping, on_episodes=on_episodes, threads=workers)
+    retriever = case_retriever(case_base, job) if job.heuristic.type == "cases" and case_base is not None else None
+    return execute(job, env, retriever=retriever, mapping=mapping, on_episodes=on_episodes)
+
+
+def run_source(
+    job: LearningJob, source_domain: str, *, progress: bool = True, workers: int | None = None
+) -> SourceOutput:
     env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
     with EpisodeProgress(f"source {job.domain}", job.trials * job.episodes, enabled=progress) as bar:
-        result = execute(job, env, on_episodes=bar.update)
+        result = run_job(job, workers=workers, on_episodes=bar.update)
     case_bases = {}
     for build, states, values in result.case_samples:
         case_bases[build.construction] = build_case_base(
@@ -87,19 +105,10 @@ def run_target(
     mapping: np.ndarray | None,
     *,
     progress: bool = True,
-    position: int = 0,
+    workers: int | None = None,
 ) -> LearningCurves:
-    env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
-    retriever = case_retriever(case_base, job) if job.heuristic.type == "cases" else None
-    with EpisodeProgress(
-        job.label or job.domain, job.trials * job.episodes, enabled=progress, position=position
-    ) as bar:
-        return execute(job, env, retriever=retriever, mapping=mapping, on_episodes=bar.update).curves
-
-
-def _target_worker(args) -> tuple[str, dict]:
-    job, case_base, mapping, position, progress = args
-    return job.label, run_target(job, case_base, mapping, progress=progress, position=position).to_dict()
+    with EpisodeProgress(job.label or job.domain, job.trials * job.episodes, enabled=progress) as bar:
+        return run_job(job, case_base, mapping, workers=workers, on_episodes=bar.update).curves
 
 
 def run_targets(
@@ -110,12 +119,9 @@ def run_targets(
     workers: int | None = None,
     progress: bool = True,
 ) -> dict[str, LearningCurves]:
+    """Each target job in turn, its trials in parallel."""
     by_name = {cb.name: cb for cb in case_bases.values()}
-    tasks = [(job, by_name.get(job.heuristic.case_base), mapping, k, progress) for k, job in enumerate(jobs)]
-    workers = max(1, min(workers or mp.cpu_count(), len(tasks)))
-    if workers == 1:
-        results = [_target_worker(t) for t in tasks]
-    else:
-        with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
-            results = list(pool.map(_target_worker, tasks))
-    return {label: LearningCurves.from_dict(c) for label, c in results}
+    return {
+        job.label: run_target(job, by_name.get(job.heuristic.case_base), mapping, progress=progress, workers=workers)
+        for job in jobs
+    }

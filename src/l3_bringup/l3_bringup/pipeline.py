@@ -69,7 +69,9 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
     s = exp.settings
     timings = {}
     t0 = time.perf_counter()
-    source = inprocess.run_source(exp.source_job(exp.constructions()), s["source"]["domain"], progress=progress)
+    source = inprocess.run_source(
+        exp.source_job(exp.constructions()), s["source"]["domain"], progress=progress, workers=workers
+    )
     timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     mapping = inprocess.run_mapping(

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
+from numba import njit
 
 
 class Retrieval(Protocol):
@@ -39,6 +40,45 @@ class HeuristicSource(Protocol):
     def mask(self, states: np.ndarray) -> np.ndarray: ...
 
 
+@njit(cache=True)
+def case_mask_row(found, source_action, projection, target_to_source, action_projection, out):
+    """Eq. 12 for one state: favour the first target action mapped to the case's action.
+
+    With ``action_projection`` (non-empty) the action must also act on the matched projection.
+    """
+    out[:] = False
+    if not found:
+        return
+    for a in range(target_to_source.shape[0]):
+        if target_to_source[a] != source_action:
+            continue
+        if action_projection.shape[0] and action_projection[a] != projection:
+            continue
+        out[a] = True
+        return
+
+
+@njit(cache=True)
+def rule_mask_row(state, state_index, below, action, out):
+    """Eq. 13 for one state: ``out[action[k]]`` when ``state[state_index[k]] < below[k]``."""
+    out[:] = False
+    for k in range(state_index.shape[0]):
+        if state[state_index[k]] < below[k]:
+            out[action[k]] = True
+
+
+@njit(cache=True)
+def _case_masks(found, source_action, projection, target_to_source, action_projection, out):
+    for i in range(out.shape[0]):
+        case_mask_row(found[i], source_action[i], projection[i], target_to_source, action_projection, out[i])
+
+
+@njit(cache=True)
+def _rule_masks(states, state_index, below, action, out):
+    for i in range(out.shape[0]):
+        rule_mask_row(states[i], state_index, below, action, out[i])
+
+
 @dataclass
 class CaseHeuristic:
     """Eq. 12 from retrieved cases; ``retriever`` is in-process or a casebase service client."""
@@ -56,18 +96,25 @@ class CaseHeuristic:
                 raise ValueError("action_projection needs one entry per target action")
 
     @property
+    def projection_table(self) -> np.ndarray:
+        """``action_projection``, or an empty vector when actions are not tied to projections."""
+        return np.zeros(0, dtype=np.int64) if self.action_projection is None else self.action_projection
+
+    @property
     def num_actions(self) -> int:
         return len(self.target_to_source)
 
     def mask(self, states: np.ndarray) -> np.ndarray:
         found = self.retriever(states)
-        qualifies = found.found[:, None] & (self.target_to_source[None, :] == found.action[:, None])
-        if self.action_projection is not None:
-            qualifies &= self.action_projection[None, :] == found.projection_index[:, None]
-        first = np.argmax(qualifies, axis=1)
-        out = np.zeros_like(qualifies)
-        rows = np.flatnonzero(qualifies.any(axis=1))
-        out[rows, first[rows]] = True
+        out = np.zeros((len(states), self.num_actions), dtype=np.bool_)
+        _case_masks(
+            np.asarray(found.found, dtype=np.bool_),
+            np.asarray(found.action, dtype=np.int64),
+            np.asarray(found.projection_index, dtype=np.int64),
+            self.target_to_source,
+            self.projection_table,
+            out,
+        )
         return out
 
 
@@ -84,10 +131,17 @@ class StateRuleHeuristic:
     num_actions: int
     kind: str = "constant"
 
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(state_index, below, action) of the rules, as ``rule_mask_row`` reads them."""
+        return (
+            np.array([r.state_index for r in self.rules], dtype=np.int64),
+            np.array([r.below for r in self.rules], dtype=np.float64),
+            np.array([r.action for r in self.rules], dtype=np.int64),
+        )
+
     def mask(self, states: np.ndarray) -> np.ndarray:
-        out = np.zeros((len(states), self.num_actions), dtype=bool)
-        for rule in self.rules:
-            out[:, rule.action] |= states[:, rule.state_index] < rule.below
+        out = np.zeros((len(states), self.num_actions), dtype=np.bool_)
+        _rule_masks(np.ascontiguousarray(states, dtype=np.float64), *self.arrays(), out)
         return out
 
 

@@ -186,11 +186,16 @@ def execute(
     agent = TDAgent(job.tile_coding, job.learner, job.trials, job.seed)
     heuristic = make_heuristic(job, retriever, mapping)
     curves = run_learning(env, agent, job.episodes, heuristic, job.schedule, on_episodes, should_stop)
-    result = JobResult(curves, agent)
+    return JobResult(curves, agent, case_samples(job, env, agent))
+
+
+def case_samples(job: LearningJob, env, agent: TDAgent) -> list[tuple[CaseBuildSpec, np.ndarray, np.ndarray]]:
+    """For each ``job.build_cases`` entry: sampled states and Q(s, .) of the chosen trial."""
+    out = []
     for build in job.build_cases:
         if build.samples < 1:
             raise ValueError(f"build_cases {build.name!r}: samples must be >= 1")
         states = sample_states(env.state_low, env.state_high, build.samples, build.seed)
         trial = build.trial if build.trial >= 0 else job.trials + build.trial
-        result.case_samples.append((build, states, agent.q_values(states, trial)))
-    return result
+        out.append((build, states, agent.q_values(states, trial)))
+    return out

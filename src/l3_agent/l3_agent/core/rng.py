@@ -20,7 +20,7 @@ def seed_streams(seed: int | None, num_trials: int) -> np.ndarray:
     return state
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def next_uniform(states: np.ndarray, i: int) -> float:
     """Advance stream ``i`` and return a float in [0, 1)."""
     x = states[i]

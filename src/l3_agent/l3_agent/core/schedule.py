@@ -10,8 +10,10 @@ paper).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
+from numba import njit
 
 
 @dataclass(frozen=True)
@@ -24,28 +26,90 @@ class HeuristicSchedule:
     kill_switch_bad_episodes: int | None = 100
     bad_return: float = -4990.0
 
+    def rule(self) -> ScheduleRule:
+        return ScheduleRule(
+            float(self.xi_decay),
+            float(self.eta_decay),
+            -1 if self.cutoff_episode is None else int(self.cutoff_episode),
+            -1 if self.kill_switch_bad_episodes is None else int(self.kill_switch_bad_episodes),
+            float(self.bad_return),
+        )
+
+
+class ScheduleRule(NamedTuple):
+    """``HeuristicSchedule`` for the kernels (-1: no cutoff, no kill switch)."""
+
+    xi_decay: float
+    eta_decay: float
+    cutoff: int
+    kill: int
+    bad_return: float
+
+
+class ScheduleArrays(NamedTuple):
+    """Per-trial schedule state."""
+
+    xi: np.ndarray
+    eta: np.ndarray
+    bad_episodes: np.ndarray
+    episodes: np.ndarray
+
+
+@njit(cache=True)
+def heuristic_on(i, st, rule):
+    """Whether trial i still uses its heuristic (cutoff and kill switch not reached)."""
+    if rule.cutoff >= 0 and st.episodes[i] >= rule.cutoff:
+        return False
+    return not (rule.kill >= 0 and st.bad_episodes[i] >= rule.kill)
+
+
+@njit(cache=True)
+def end_episode(i, episode_return, st, rule):
+    """Decay xi and eta of trial i, count a bad episode, advance its episode count."""
+    st.xi[i] *= rule.xi_decay
+    st.eta[i] *= rule.eta_decay
+    if episode_return <= rule.bad_return:
+        st.bad_episodes[i] += 1
+    st.episodes[i] += 1
+
+
+@njit(cache=True)
+def _enabled_all(st, rule, out):
+    for i in range(out.shape[0]):
+        out[i] = heuristic_on(i, st, rule)
+
+
+@njit(cache=True)
+def _end_all(ended, returns, st, rule):
+    for i in range(ended.shape[0]):
+        if ended[i]:
+            end_episode(i, returns[i], st, rule)
+
 
 class ScheduleState:
     def __init__(self, schedule: HeuristicSchedule, num_trials: int):
         self.schedule = schedule
-        self.xi = np.full(num_trials, schedule.xi)
-        self.eta = np.full(num_trials, schedule.eta)
-        self.bad_episodes = np.zeros(num_trials, dtype=np.int64)
-        self.episodes = np.zeros(num_trials, dtype=np.int64)
+        self.rule = schedule.rule()
+        self.arrays = ScheduleArrays(
+            np.full(num_trials, float(schedule.xi)),
+            np.full(num_trials, float(schedule.eta)),
+            np.zeros(num_trials, dtype=np.int64),
+            np.zeros(num_trials, dtype=np.int64),
+        )
+
+    @property
+    def xi(self) -> np.ndarray:
+        return self.arrays.xi
+
+    @property
+    def eta(self) -> np.ndarray:
+        return self.arrays.eta
 
     @property
     def enabled(self) -> np.ndarray:
-        s = self.schedule
-        on = np.ones(len(self.xi), dtype=bool)
-        if s.cutoff_episode is not None:
-            on &= self.episodes < s.cutoff_episode
-        if s.kill_switch_bad_episodes is not None:
-            on &= self.bad_episodes < s.kill_switch_bad_episodes
-        return on
+        out = np.empty(len(self.arrays.xi), dtype=np.bool_)
+        _enabled_all(self.arrays, self.rule, out)
+        return out
 
     def end_episodes(self, ended: np.ndarray, returns: np.ndarray) -> None:
-        s = self.schedule
-        self.xi[ended] *= s.xi_decay
-        self.eta[ended] *= s.eta_decay
-        self.bad_episodes[ended & (returns <= s.bad_return)] += 1
-        self.episodes[ended] += 1
+        _end_all(np.asarray(ended, dtype=np.bool_), np.asarray(returns, dtype=np.float64), self.arrays, self.rule)

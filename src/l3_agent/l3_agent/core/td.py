@@ -24,6 +24,7 @@ The heuristic ``H`` arrives as a boolean mask of favoured actions per trial and 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -70,7 +71,7 @@ class TDSettings:
         return _BOOTSTRAP_SARSA if self.algorithm in ("sarsa_lambda", "sarsa") else _BOOTSTRAP_MAX
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _remove(i, loc, nz, val, inv, nnz):
     """Drop the trace at list position ``loc`` (the last one moves into the hole)."""
     inv[i, nz[i, loc]] = -1
@@ -82,14 +83,14 @@ def _remove(i, loc, nz, val, inv, nnz):
         inv[i, nz[i, loc]] = loc
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _clear_all(i, nz, inv, nnz):
     for loc in range(nnz[i]):
         inv[i, nz[i, loc]] = -1
     nnz[i] = 0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _set_trace(i, f, value, nz, val, inv, nnz, floor, max_traces):
     loc = inv[i, f]
     if loc >= 0:
@@ -109,32 +110,45 @@ def _set_trace(i, f, value, nz, val, inv, nnz, floor, max_traces):
     nnz[i] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _update_and_decay(i, step, rate, theta, nz, val, inv, nnz, floor):
     """theta += step e over the nonzero traces, then e <- rate e (dropping those < floor).
 
     Fusing the decay of the next step into this pass is exact: nothing reads the traces
     between this update and the next step's decay, and a new episode clears them anyway.
+    The survivors are compacted in place; the list's order never changes a result (each tile
+    appears once, culls remove by value).
     """
-    loc = nnz[i] - 1
-    while loc >= 0:
-        theta[i, nz[i, loc]] += step * val[i, loc]
-        val[i, loc] *= rate
-        if val[i, loc] < floor[i]:
-            _remove(i, loc, nz, val, inv, nnz)
-        loc -= 1
+    th, tiles, values, where = theta[i], nz[i], val[i], inv[i]
+    cut = floor[i]
+    kept = 0
+    for loc in range(nnz[i]):
+        f = tiles[loc]
+        v = values[loc]
+        th[f] += step * v
+        v *= rate
+        if v < cut:
+            where[f] = -1
+            continue
+        if kept != loc:
+            tiles[kept] = f
+            where[f] = kept
+        values[kept] = v
+        kept += 1
+    nnz[i] = kept
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _q_row(i, theta, feats, q):
-    for a in range(feats.shape[1]):
+    th, fi = theta[i], feats[i]
+    for a in range(fi.shape[0]):
         total = 0.0
-        for j in range(feats.shape[2]):
-            total += theta[i, feats[i, a, j]]
+        for j in range(fi.shape[1]):
+            total += th[fi[a, j]]
         q[i, a] = total
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _qmax(i, q):
     best = q[i, 0]
     for a in range(1, q.shape[1]):
@@ -143,7 +157,7 @@ def _qmax(i, q):
     return best
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides):
     """HARL action choice (Eq. 3) for trial i; counts decisions the heuristic overrode."""
     num_actions = q.shape[1]
@@ -169,104 +183,112 @@ def _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides):
     return best
 
 
+class Coder(NamedTuple):
+    """The tile coder as the kernels read it (see ``tile_coding.active_tiles``)."""
+
+    order: np.ndarray
+    inv_widths: np.ndarray
+    table: np.ndarray
+    num_tilings: int
+    memory_size: int
+
+
+class Rule(NamedTuple):
+    """The update rule's constants (``TDSettings`` resolved for the kernels)."""
+
+    epsilon: float
+    alpha_per_tile: float
+    gamma: float
+    lam: float
+    bootstrap: int
+    watkins: bool
+    clear_others: bool
+    max_traces: int
+
+
+class Learners(NamedTuple):
+    """Per-trial learner state, row i for trial i: weights, features, Q, sparse traces, RNG."""
+
+    theta: np.ndarray  # (N, memory) weights
+    feats: np.ndarray  # (N, A, tilings) active tiles of the current state
+    q: np.ndarray  # (N, A) Q of the current state
+    actions: np.ndarray  # (N,) action chosen for the current state
+    nz: np.ndarray  # (N, max_traces) traced tiles
+    val: np.ndarray  # (N, max_traces) their trace values
+    inv: np.ndarray  # (N, memory) tile -> position in nz, or -1
+    nnz: np.ndarray  # (N,) number of traces
+    floor: np.ndarray  # (N,) trace floor (raised when the list is full)
+    rng: np.ndarray  # (N,) xorshift streams
+    overrides: np.ndarray  # (N,) decisions the heuristic overrode this episode
+
+
+@njit(cache=True, inline="always")
+def start_trial(i, state, mask, kind, eta, xi, epsilon, coder, lr):
+    """Begin an episode of trial i at ``state``: clear traces, choose the first action."""
+    _clear_all(i, lr.nz, lr.inv, lr.nnz)
+    active_tiles(
+        state,
+        coder.order,
+        coder.inv_widths,
+        coder.num_tilings,
+        coder.memory_size,
+        lr.feats.shape[1],
+        coder.table,
+        lr.feats[i],
+    )
+    _q_row(i, lr.theta, lr.feats, lr.q)
+    lr.actions[i] = _choose(i, lr.q, mask, kind, eta, xi, epsilon, lr.rng, lr.overrides)
+
+
+@njit(cache=True, inline="always")
+def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr):
+    """One transition of trial i (steps 1-4 of the module docstring); sets its next action."""
+    num_actions = lr.feats.shape[1]
+    n_til = coder.num_tilings
+    a = lr.actions[i]
+    # (the decay by gamma*lambda of this step was applied by the previous update)
+    if rule.clear_others:
+        for b in range(num_actions):
+            if b != a:
+                for j in range(n_til):
+                    loc = lr.inv[i, lr.feats[i, b, j]]
+                    if loc >= 0:
+                        _remove(i, loc, lr.nz, lr.val, lr.inv, lr.nnz)
+    for j in range(n_til):
+        _set_trace(i, lr.feats[i, a, j], 1.0, lr.nz, lr.val, lr.inv, lr.nnz, lr.floor, rule.max_traces)
+    delta = reward - lr.q[i, a]
+    active_tiles(
+        next_state, coder.order, coder.inv_widths, n_til, coder.memory_size, num_actions, coder.table, lr.feats[i]
+    )
+    _q_row(i, lr.theta, lr.feats, lr.q)
+    greedy = True
+    nxt = a
+    if not terminated:
+        nxt = _choose(i, lr.q, mask, kind, eta, xi, rule.epsilon, lr.rng, lr.overrides)
+        qmax = _qmax(i, lr.q)
+        greedy = lr.q[i, nxt] == qmax
+        delta += rule.gamma * (lr.q[i, nxt] if rule.bootstrap == 0 else qmax)
+    _update_and_decay(
+        i, rule.alpha_per_tile * delta, rule.gamma * rule.lam, lr.theta, lr.nz, lr.val, lr.inv, lr.nnz, lr.floor
+    )
+    if rule.watkins and not greedy:
+        _clear_all(i, lr.nz, lr.inv, lr.nnz)
+    _q_row(i, lr.theta, lr.feats, lr.q)
+    lr.actions[i] = nxt
+
+
 @njit(cache=True)
-def _start_kernel(
-    which,
-    states,
-    mask,
-    kind,
-    eta,
-    xi,
-    epsilon,
-    order,
-    inv_w,
-    n_til,
-    mem,
-    table,
-    theta,
-    feats,
-    q,
-    actions,
-    nz,
-    inv,
-    nnz,
-    rng,
-    overrides,
-):
+def _start_kernel(which, states, mask, kind, eta, xi, epsilon, coder, lr):
     for i in range(which.shape[0]):
-        if not which[i]:
-            continue
-        _clear_all(i, nz, inv, nnz)
-        active_tiles(states[i], order, inv_w, n_til, mem, feats.shape[1], table, feats[i])
-        _q_row(i, theta, feats, q)
-        actions[i] = _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides)
+        if which[i]:
+            start_trial(i, states[i], mask, kind, eta, xi, epsilon, coder, lr)
 
 
 @njit(cache=True)
-def _step_kernel(
-    active,
-    rewards,
-    terminated,
-    next_states,
-    mask,
-    kind,
-    eta,
-    xi,
-    epsilon,
-    alpha_per_tile,
-    gamma,
-    lam,
-    bootstrap,
-    watkins,
-    clear_others,
-    max_traces,
-    order,
-    inv_w,
-    n_til,
-    mem,
-    table,
-    theta,
-    feats,
-    q,
-    actions,
-    nz,
-    val,
-    inv,
-    nnz,
-    floor,
-    rng,
-    overrides,
-):
-    num_actions = feats.shape[1]
+def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, rule, coder, lr):
     for i in range(active.shape[0]):
-        if not active[i]:
-            continue
-        a = actions[i]
-        # (the decay by gamma*lambda of this step was applied by the previous update)
-        if clear_others:
-            for b in range(num_actions):
-                if b != a:
-                    for j in range(n_til):
-                        loc = inv[i, feats[i, b, j]]
-                        if loc >= 0:
-                            _remove(i, loc, nz, val, inv, nnz)
-        for j in range(n_til):
-            _set_trace(i, feats[i, a, j], 1.0, nz, val, inv, nnz, floor, max_traces)
-        delta = rewards[i] - q[i, a]
-        active_tiles(next_states[i], order, inv_w, n_til, mem, num_actions, table, feats[i])
-        _q_row(i, theta, feats, q)
-        greedy = True
-        nxt = a
-        if not terminated[i]:
-            nxt = _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides)
-            qmax = _qmax(i, q)
-            greedy = q[i, nxt] == qmax
-            delta += gamma * (q[i, nxt] if bootstrap == 0 else qmax)
-        _update_and_decay(i, alpha_per_tile * delta, gamma * lam, theta, nz, val, inv, nnz, floor)
-        if watkins and not greedy:
-            _clear_all(i, nz, inv, nnz)
-        _q_row(i, theta, feats, q)
-        actions[i] = nxt
+        if active[i]:
+            learn_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, rule, coder, lr)
 
 
 @njit(cache=True)
@@ -288,26 +310,48 @@ class TDAgent:
         if num_trials < 1:
             raise ValueError("num_trials must be >= 1")
         self.spec, self.settings, self.num_trials = spec, settings, num_trials
-        self._table = spec.hash_table()
-        self._inv_w = spec.inverse_widths()
-        self._order = spec.order
         n, m, a, t = num_trials, spec.memory_size, spec.num_actions, spec.num_tilings
+        self.coder = Coder(spec.order, spec.inverse_widths(), spec.hash_table(), t, m)
+        self.rule = Rule(
+            float(settings.epsilon),
+            settings.alpha / t,
+            float(settings.gamma),
+            float(settings.effective_lambda),
+            settings.bootstrap,
+            settings.algorithm == "q_lambda",
+            bool(settings.clear_other_traces),
+            int(settings.max_traces),
+        )
         noise = settings.initial_weight_noise
         rng = np.random.default_rng(seed)
         theta = rng.uniform(-noise, noise, (n, m)) if noise > 0 else np.zeros((n, m))
-        self.theta = theta.astype(settings.weight_dtype)
-        self.feats = np.zeros((n, a, t), dtype=np.int64)
-        self.q = np.zeros((n, a), dtype=settings.weight_dtype)
-        self.actions = np.zeros(n, dtype=np.int64)
-        self._nz = np.zeros((n, settings.max_traces), dtype=np.int64)  # traced tiles
-        self._val = np.zeros((n, settings.max_traces))  # their trace values
-        self._inv = np.full((n, m), -1, dtype=np.int64)  # tile -> position in _nz, or -1
-        self._nnz = np.zeros(n, dtype=np.int64)
-        self._floor = np.full(n, settings.trace_floor)
-        self._rng = seed_streams(seed, n)
-        self.overrides = np.zeros(n, dtype=np.int64)
+        self.learners = Learners(
+            theta=theta.astype(settings.weight_dtype),
+            feats=np.zeros((n, a, t), dtype=np.uint32),  # unsigned: no negative-index wraparound
+            q=np.zeros((n, a), dtype=settings.weight_dtype),
+            actions=np.zeros(n, dtype=np.int64),
+            nz=np.zeros((n, settings.max_traces), dtype=np.uint32),
+            val=np.zeros((n, settings.max_traces)),
+            inv=np.full((n, m), -1, dtype=np.int32),
+            nnz=np.zeros(n, dtype=np.int64),
+            floor=np.full(n, settings.trace_floor),
+            rng=seed_streams(seed, n),
+            overrides=np.zeros(n, dtype=np.int64),
+        )
 
-    def _check(self, states: np.ndarray, mask: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    @property
+    def theta(self) -> np.ndarray:
+        return self.learners.theta
+
+    @property
+    def actions(self) -> np.ndarray:
+        return self.learners.actions
+
+    @property
+    def overrides(self) -> np.ndarray:
+        return self.learners.overrides
+
+    def check_states(self, states: np.ndarray) -> np.ndarray:
         states = np.ascontiguousarray(states, dtype=np.float64)
         if states.shape != (self.num_trials, len(self.spec.tile_widths)):
             raise ValueError(
@@ -315,37 +359,27 @@ class TDAgent:
             )
         if not np.isfinite(states).all():
             raise ValueError("states contain NaN or infinity")
+        return states
+
+    def _mask(self, mask: np.ndarray | None) -> np.ndarray:
         if mask is None:
-            mask = np.zeros((self.num_trials, self.spec.num_actions), dtype=np.bool_)
-        return states, np.ascontiguousarray(mask, dtype=np.bool_)
+            return np.zeros((self.num_trials, self.spec.num_actions), dtype=np.bool_)
+        return np.ascontiguousarray(mask, dtype=np.bool_)
 
     def start(
         self, which: np.ndarray, states: np.ndarray, mask: np.ndarray | None, kind: str, xi: np.ndarray, eta: np.ndarray
     ) -> np.ndarray:
         """Begin an episode in the trials ``which``: clear traces, pick the first action."""
-        states, mask = self._check(states, mask)
         _start_kernel(
             np.asarray(which, dtype=np.bool_),
-            states,
-            mask,
+            self.check_states(states),
+            self._mask(mask),
             HEURISTIC_KINDS.index(kind),
             eta,
             xi,
-            self.settings.epsilon,
-            self._order,
-            self._inv_w,
-            self.spec.num_tilings,
-            self.spec.memory_size,
-            self._table,
-            self.theta,
-            self.feats,
-            self.q,
-            self.actions,
-            self._nz,
-            self._inv,
-            self._nnz,
-            self._rng,
-            self.overrides,
+            self.rule.epsilon,
+            self.coder,
+            self.learners,
         )
         return self.actions.copy()
 
@@ -361,41 +395,18 @@ class TDAgent:
         eta: np.ndarray,
     ) -> np.ndarray:
         """Learn from one transition per active trial and return the next actions."""
-        s = self.settings
-        next_states, mask = self._check(next_states, mask)
         _step_kernel(
             np.asarray(active, dtype=np.bool_),
             np.asarray(rewards, dtype=np.float64),
             np.asarray(terminated, dtype=np.bool_),
-            next_states,
-            mask,
+            self.check_states(next_states),
+            self._mask(mask),
             HEURISTIC_KINDS.index(kind),
             eta,
             xi,
-            s.epsilon,
-            s.alpha / self.spec.num_tilings,
-            s.gamma,
-            s.effective_lambda,
-            s.bootstrap,
-            s.algorithm == "q_lambda",
-            s.clear_other_traces,
-            s.max_traces,
-            self._order,
-            self._inv_w,
-            self.spec.num_tilings,
-            self.spec.memory_size,
-            self._table,
-            self.theta,
-            self.feats,
-            self.q,
-            self.actions,
-            self._nz,
-            self._val,
-            self._inv,
-            self._nnz,
-            self._floor,
-            self._rng,
-            self.overrides,
+            self.rule,
+            self.coder,
+            self.learners,
         )
         return self.actions.copy()
 
@@ -405,14 +416,15 @@ class TDAgent:
         if not 0 <= trial < self.num_trials:
             raise ValueError(f"trial {trial} out of range 0..{self.num_trials - 1}")
         out = np.empty((len(states), self.spec.num_actions))
+        c = self.coder
         _q_many(
             np.ascontiguousarray(states),
-            self._order,
-            self._inv_w,
-            self.spec.num_tilings,
-            self.spec.memory_size,
+            c.order,
+            c.inv_widths,
+            c.num_tilings,
+            c.memory_size,
             self.spec.num_actions,
-            self._table,
+            c.table,
             self.theta[trial],
             out,
         )

@@ -18,6 +18,7 @@ from numba import njit
 
 HASH_TABLE_SIZE = 2048
 HASH_STRIDE = 449
+_HASH_MASK = HASH_TABLE_SIZE - 1  # HASH_TABLE_SIZE is a power of two
 
 
 @dataclass(frozen=True)
@@ -52,7 +53,18 @@ class TileCoderSpec:
         return 1.0 / np.asarray(self.tile_widths, dtype=np.float64)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _mod(x, m, inv_m):
+    """Floor modulo ``x mod m`` for |x| < 2**52 via a float reciprocal (integer division is slow)."""
+    r = x - np.int64(np.floor(x * inv_m)) * m
+    if r < 0:
+        r += m
+    elif r >= m:
+        r -= m
+    return r
+
+
+@njit(cache=True, inline="always")
 def active_tiles(state, order, inv_widths, num_tilings, memory_size, num_actions, table, out):
     """Fill ``out[a, j]`` with the memory index of tiling ``j``'s tile for action ``a``.
 
@@ -60,6 +72,7 @@ def active_tiles(state, order, inv_widths, num_tilings, memory_size, num_actions
     """
     d = state.shape[0]
     q = np.empty(d, dtype=np.int64)
+    inv_n, inv_m = 1.0 / num_tilings, 1.0 / memory_size
     for i in range(d):
         k = order[i]
         q[i] = np.int64(np.floor(state[k] * inv_widths[k] * num_tilings))
@@ -67,12 +80,12 @@ def active_tiles(state, order, inv_widths, num_tilings, memory_size, num_actions
         partial = np.int64(0)
         for i in range(d):
             base = np.int64(j * (1 + 2 * i))
-            coord = q[i] - ((q[i] - base) % num_tilings)
-            partial += table[(coord + HASH_STRIDE * i) % HASH_TABLE_SIZE]
-        partial += table[(j + HASH_STRIDE * d) % HASH_TABLE_SIZE]
+            coord = q[i] - _mod(q[i] - base, num_tilings, inv_n)
+            partial += table[(coord + HASH_STRIDE * i) & _HASH_MASK]  # & is floor mod for 2**k
+        partial += table[(j + HASH_STRIDE * d) & _HASH_MASK]
         for a in range(num_actions):
-            total = partial + table[(a + HASH_STRIDE * (d + 1)) % HASH_TABLE_SIZE]
-            out[a, j] = total % memory_size
+            total = partial + table[(a + HASH_STRIDE * (d + 1)) & _HASH_MASK]
+            out[a, j] = _mod(total, memory_size, inv_m)
 
 
 def features(spec: TileCoderSpec, states: np.ndarray) -> np.ndarray:

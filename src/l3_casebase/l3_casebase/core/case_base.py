@@ -6,6 +6,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from l3_casebase.core.index import CaseTree, build_tree
+
 
 @dataclass
 class CaseBase:
@@ -25,6 +27,7 @@ class CaseBase:
     construction: str = "manual"
     metadata: dict = field(default_factory=dict)
     created: str = ""
+    _tree: CaseTree | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.problems = np.asarray(self.problems, dtype=np.float64).reshape(-1, len(self.state_names))
@@ -50,6 +53,12 @@ class CaseBase:
     @property
     def dimension(self) -> int:
         return len(self.state_names)
+
+    def tree(self) -> CaseTree:
+        """The k-d tree of the problems (built on first use; cases are never edited in place)."""
+        if self._tree is None:
+            self._tree = build_tree(self.problems, self.scopes)
+        return self._tree
 
     def extended(self, problems, actions, expected_returns, scopes=None) -> CaseBase:
         """A copy with the given cases appended."""

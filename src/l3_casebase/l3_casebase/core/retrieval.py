@@ -3,14 +3,18 @@
 A problem (target state) is read in case space through ``P`` projections (rows of index
 vectors into the problem): Eq. 11 reads a 3D mountain-car state ``(x, x_dot, y, y_dot)`` as
 ``(x, x_dot)`` and as ``(y, y_dot)``. For each problem the best case over all projections is
-retrieved (first projection on ties) and accepted when its score passes the threshold.
+retrieved (first projection on ties, then the lowest case index) among the cases that pass
+the threshold; the search is exact and runs on the case base's k-d tree (``index.py``).
 
 * ``manhattan`` (Eq. 8 with ``dist = |a - b|``; Eq. 11): score = sum |c_i - p_i|, a distance;
   accepted when ``<= threshold`` (authors' code: 0.10).
 * ``euclidean``: score = sqrt(sum (c_i - p_i)^2), accepted when ``<= threshold``.
 * ``gaussian`` (Eq. 14): score = exp(-sum ((c_i - p_i) / tau_i)^2), a similarity in (0, 1],
-  set to 0 when any |c_i - p_i| exceeds the case's scope radius tau_i; accepted when
+  0 when any |c_i - p_i| exceeds the case's scope radius tau_i; accepted when
   ``>= threshold`` and > 0.
+
+A problem no case passes for gets ``found = False``, case and projection -1, and the score of
+"nothing": ``inf`` for the distances, 0 for ``gaussian``.
 """
 
 from __future__ import annotations
@@ -18,9 +22,9 @@ from __future__ import annotations
 import numpy as np
 
 from l3_casebase.core.case_base import CaseBase
+from l3_casebase.core.index import METRICS, query_many
 
-SIMILARITIES = ("manhattan", "euclidean", "gaussian")
-_CHUNK = 4096  # problems per block, bounds the (block, cases, width) temporary
+SIMILARITIES = tuple(METRICS)
 
 
 class Retrieval:
@@ -37,16 +41,30 @@ class Retrieval:
         self.projection_index = projection_index
 
 
-def _scores(cases: np.ndarray, scopes: np.ndarray, points: np.ndarray, similarity: str) -> np.ndarray:
-    diff = cases[None, :, :] - points[:, None, :]
-    if similarity == "manhattan":
-        return np.abs(diff).sum(axis=2)
-    if similarity == "euclidean":
-        return np.sqrt((diff * diff).sum(axis=2))
-    scaled = diff / scopes[None, :, :]
-    sim = np.exp(-(scaled * scaled).sum(axis=2))
-    sim[(np.abs(diff) > scopes[None, :, :]).any(axis=2)] = 0.0
-    return sim
+def check_query(case_base: CaseBase, problems, similarity: str, threshold: float, projections) -> tuple:
+    """Validated (problems, projections) as float64 (N, D) and int64 (P, d); ValueError else."""
+    if similarity not in SIMILARITIES:
+        raise ValueError(f"unknown similarity {similarity!r}; expected one of {SIMILARITIES}")
+    if not np.isfinite(threshold):
+        raise ValueError("threshold must be finite")
+    if len(case_base) == 0:
+        raise ValueError(f"case base {case_base.name!r} is empty")
+    problems = np.ascontiguousarray(problems, dtype=np.float64)
+    d = case_base.dimension
+    if problems.ndim != 2:
+        raise ValueError(f"problems must be a 2-D array (N, D), got shape {problems.shape}")
+    if projections is None:
+        if problems.shape[1] != d:
+            raise ValueError(f"problems have {problems.shape[1]} attributes, the case base {d}; give projections")
+        projections = np.arange(d)[None, :]
+    projections = np.ascontiguousarray(projections, dtype=np.int64)
+    if projections.ndim != 2 or projections.shape[1] != d:
+        raise ValueError(f"each projection must pick {d} problem attributes (the case dimension)")
+    if projections.size and (projections.min() < 0 or projections.max() >= problems.shape[1]):
+        raise ValueError(f"projection indices must lie in 0..{problems.shape[1] - 1}")
+    if not np.isfinite(problems).all():
+        raise ValueError("problems contain NaN or infinity")
+    return problems, projections
 
 
 def retrieve(
@@ -58,49 +76,21 @@ def retrieve(
     projections: np.ndarray | None = None,
 ) -> Retrieval:
     """Most similar case for each row of ``problems`` (N, D)."""
-    if similarity not in SIMILARITIES:
-        raise ValueError(f"unknown similarity {similarity!r}; expected one of {SIMILARITIES}")
-    if not np.isfinite(threshold):
-        raise ValueError("threshold must be finite")
-    if len(case_base) == 0:
-        raise ValueError(f"case base {case_base.name!r} is empty")
-    problems = np.asarray(problems, dtype=np.float64)
-    d = case_base.dimension
-    if problems.ndim != 2:
-        raise ValueError(f"problems must be a 2-D array (N, D), got shape {problems.shape}")
-    if projections is None:
-        if problems.shape[1] != d:
-            raise ValueError(f"problems have {problems.shape[1]} attributes, the case base {d}; give projections")
-        projections = np.arange(d)[None, :]
-    projections = np.asarray(projections, dtype=np.int64)
-    if projections.ndim != 2 or projections.shape[1] != d:
-        raise ValueError(f"each projection must pick {d} problem attributes (the case dimension)")
-    if projections.size and (projections.min() < 0 or projections.max() >= problems.shape[1]):
-        raise ValueError(f"projection indices must lie in 0..{problems.shape[1] - 1}")
-    if not np.isfinite(problems).all():
-        raise ValueError("problems contain NaN or infinity")
-    higher_is_better = similarity == "gaussian"
+    problems, projections = check_query(case_base, problems, similarity, threshold, projections)
     n = len(problems)
-    best_score = np.full(n, -np.inf if higher_is_better else np.inf)
-    best_case = np.zeros(n, dtype=np.int64)
-    best_proj = np.zeros(n, dtype=np.int64)
-    for start in range(0, n, _CHUNK):
-        block = slice(start, start + _CHUNK)
-        for p, cols in enumerate(projections):
-            scores = _scores(case_base.problems, case_base.scopes, problems[block][:, cols], similarity)
-            pick = scores.argmax(axis=1) if higher_is_better else scores.argmin(axis=1)
-            value = scores[np.arange(len(pick)), pick]
-            better = value > best_score[block] if higher_is_better else value < best_score[block]
-            best_score[block] = np.where(better, value, best_score[block])
-            best_case[block] = np.where(better, pick, best_case[block])
-            best_proj[block] = np.where(better, p, best_proj[block])
-    found = (best_score >= threshold) & (best_score > 0) if higher_is_better else best_score <= threshold
-    case_index = np.where(found, best_case, -1)
+    case = np.empty(n, dtype=np.int64)
+    cost = np.empty(n)
+    proj = np.empty(n, dtype=np.int64)
+    metric = METRICS[similarity]
+    query_many(case_base.tree(), problems, projections, metric, float(threshold), case, cost, proj)
+    found = case >= 0
+    safe = np.where(found, case, 0)
+    score = np.where(found, -cost, 0.0) if metric == METRICS["gaussian"] else cost
     return Retrieval(
         found=found,
-        case_index=case_index,
-        action=np.where(found, case_base.actions[best_case], -1),
-        expected_return=np.where(found, case_base.expected_returns[best_case], np.nan),
-        score=best_score,
-        projection_index=best_proj,
+        case_index=case,
+        action=np.where(found, case_base.actions[safe], -1),
+        expected_return=np.where(found, case_base.expected_returns[safe], np.nan),
+        score=score,
+        projection_index=proj,
     )

@@ -17,6 +17,23 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class DomainKernel:
+    """A domain as the batch engine runs it (``l3_bringup.engine``): compiled physics, no Python.
+
+    ``kind`` selects the njit step function (``l3_sim.core.mountain_car.KERNEL_ID``: 0), which
+    reads ``params``; ``push`` (A, axes) is the action table; ``starts`` (N, E, d) holds every
+    episode's start state, drawn from the trials' own streams. Domains without compiled physics
+    (the PyBullet humanoid) have no ``kernel`` method and run through the lockstep runner.
+    """
+
+    kind: int
+    params: np.ndarray
+    push: np.ndarray
+    max_steps: int
+    starts: np.ndarray
+
+
+@dataclass(frozen=True)
 class ResetResult:
     states: np.ndarray  # (N, d) float64
 

@@ -26,8 +26,12 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
+from numba import njit
 
-from l3_sim.core.domain import ResetResult, StepResult, trial_streams, validate_actions
+from l3_sim.core.domain import DomainKernel, ResetResult, StepResult, trial_streams, validate_actions
+
+KERNEL_ID = 0  # l3_sim.core.domain.DomainKernel.kind of every mountain car
+_WALLS = {"none": 0, "left": 1, "both": 2}
 
 START_MODES = ("fixed", "uniform", "gym")
 
@@ -58,6 +62,20 @@ class MountainCarSettings:
         if self.max_steps < 1:
             raise ValueError("max_steps must be >= 1")
 
+    def kernel_params(self) -> np.ndarray:
+        """The settings as the float vector ``mountain_car_step`` reads."""
+        return np.array(
+            [
+                self.thrust,
+                self.gravity,
+                self.velocity_max,
+                self.position_min,
+                self.position_max,
+                self.goal_position,
+                _WALLS[self.inelastic_walls],
+            ]
+        )
+
     @classmethod
     def from_options(cls, base: MountainCarSettings, options: dict | None) -> MountainCarSettings:
         """``base`` with the keys of ``options`` replaced; unknown keys raise ValueError."""
@@ -68,6 +86,51 @@ class MountainCarSettings:
         if unknown:
             raise ValueError(f"unknown mountain-car setting(s) {unknown}; known: {sorted(known)}")
         return replace(base, **options)
+
+
+@njit(cache=True, inline="always")
+def mountain_car_step(state, push, params):
+    """Advance one car by Eq. 9 in place; return (reward, terminated).
+
+    ``state`` is (q, q_dot) per axis, ``push`` the action's row of {-1, 0, 1} per axis,
+    ``params`` ``MountainCarSettings.kernel_params()``. The batch engine and ``MountainCar``
+    both call this, so in-process and graph runs share one implementation of the physics.
+    """
+    thrust, gravity, v_max, p_min, p_max, goal, walls = (
+        params[0],
+        params[1],
+        params[2],
+        params[3],
+        params[4],
+        params[5],
+        params[6],
+    )
+    at_goal = True
+    for k in range(push.shape[0]):
+        pos = state[2 * k]
+        vel = state[2 * k + 1] + thrust * push[k] - gravity * np.cos(3.0 * pos)
+        vel = min(max(vel, -v_max), v_max)
+        pos = min(max(pos + vel, p_min), p_max)
+        if walls >= 1 and pos == p_min and vel < 0.0:
+            vel = 0.0
+        if walls == 2 and pos == p_max and vel > 0.0:
+            vel = 0.0
+        state[2 * k] = pos
+        state[2 * k + 1] = vel
+        if pos < goal:
+            at_goal = False
+    return -1.0, at_goal
+
+
+@njit(cache=True)
+def _step_all(states, actions, push, params, steps, max_steps, rewards, terminated, truncated):
+    for i in range(states.shape[0]):
+        if actions[i] < 0:
+            rewards[i], terminated[i], truncated[i] = 0.0, False, False
+            continue
+        rewards[i], terminated[i] = mountain_car_step(states[i], push[actions[i]], params)
+        steps[i] += 1
+        truncated[i] = not terminated[i] and steps[i] >= max_steps
 
 
 @dataclass
@@ -81,8 +144,7 @@ class MountainCar:
     num_trials: int
     settings: MountainCarSettings
     seed: int | None = None
-    _pos: np.ndarray = field(init=False, repr=False)
-    _vel: np.ndarray = field(init=False, repr=False)
+    _state: np.ndarray = field(init=False, repr=False)  # (N, 2 * axes): q, q_dot per axis
     _steps: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -92,6 +154,7 @@ class MountainCar:
         axes = self.push.shape[1]
         self.state_low = np.tile([s.position_min, -s.velocity_max], axes).astype(np.float64)
         self.state_high = np.tile([s.position_max, s.velocity_max], axes).astype(np.float64)
+        self._params = s.kernel_params()
         self.reset(self.seed)
 
     @property
@@ -102,54 +165,57 @@ class MountainCar:
         if seed is not None:
             self.seed = seed
         self._streams = trial_streams(self.seed, self.num_trials)
-        shape = (self.num_trials, self.num_axes)
-        self._pos = np.empty(shape)
-        self._vel = np.empty(shape)
+        self._state = np.empty((self.num_trials, 2 * self.num_axes))
         self._steps = np.zeros(self.num_trials, dtype=np.int64)
         self._start(np.ones(self.num_trials, dtype=bool))
         return ResetResult(states=self.states())
 
+    @property
+    def _pos(self) -> np.ndarray:
+        return self._state[:, 0::2]  # a view: writing it moves the cars
+
+    @property
+    def _vel(self) -> np.ndarray:
+        return self._state[:, 1::2]
+
     def states(self) -> np.ndarray:
         """Current states, shape (N, 2 * axes), order (q, q_dot) per axis."""
-        out = np.empty((self.num_trials, 2 * self.num_axes))
-        out[:, 0::2] = self._pos
-        out[:, 1::2] = self._vel
+        return self._state.copy()
+
+    def _draw_start(self, rng: np.random.Generator) -> np.ndarray:
+        """One start state (q, q_dot per axis) from a trial's stream."""
+        s, out = self.settings, np.zeros(2 * self.num_axes)
+        if s.start == "fixed":
+            out[0::2] = s.start_position
+        elif s.start == "uniform":
+            out[0::2] = rng.uniform(s.position_min, s.position_max, self.num_axes)
+            out[1::2] = rng.uniform(-s.velocity_max, s.velocity_max, self.num_axes)
+        else:  # gym
+            out[0::2] = rng.uniform(-0.6, -0.4, self.num_axes)
         return out
 
     def _start(self, which: np.ndarray) -> None:
-        s = self.settings
         for i in np.flatnonzero(which):
-            rng = self._streams[i]
-            if s.start == "fixed":
-                self._pos[i] = s.start_position
-                self._vel[i] = 0.0
-            elif s.start == "uniform":
-                self._pos[i] = rng.uniform(s.position_min, s.position_max, self.num_axes)
-                self._vel[i] = rng.uniform(-s.velocity_max, s.velocity_max, self.num_axes)
-            else:  # gym
-                self._pos[i] = rng.uniform(-0.6, -0.4, self.num_axes)
-                self._vel[i] = 0.0
+            self._state[i] = self._draw_start(self._streams[i])
         self._steps[which] = 0
+
+    def kernel(self, episodes: int) -> DomainKernel:
+        """This domain for the batch engine: physics id, parameters and every episode's start.
+
+        The starts are drawn from the same per-trial streams, in the same order, as
+        ``reset`` followed by ``episodes`` episodes of ``step`` would draw them.
+        """
+        streams = trial_streams(self.seed, self.num_trials)
+        starts = np.array([[self._draw_start(rng) for _ in range(episodes)] for rng in streams])
+        return DomainKernel(KERNEL_ID, self._params, self.push, self.settings.max_steps, starts)
 
     def step(self, actions: np.ndarray) -> StepResult:
         s = self.settings
         acts = validate_actions(actions, self.num_trials, len(self.action_names))
-        moving = acts >= 0
-        push = self.push[np.where(moving, acts, 0)]
-        pos, vel = self._pos, self._vel
-        new_vel = np.clip(vel + s.thrust * push - s.gravity * np.cos(3.0 * pos), -s.velocity_max, s.velocity_max)
-        new_pos = np.clip(pos + new_vel, s.position_min, s.position_max)
-        if s.inelastic_walls != "none":
-            new_vel[(new_pos == s.position_min) & (new_vel < 0.0)] = 0.0
-        if s.inelastic_walls == "both":
-            new_vel[(new_pos == s.position_max) & (new_vel > 0.0)] = 0.0
-        pos[moving] = new_pos[moving]
-        vel[moving] = new_vel[moving]
-        self._steps[moving] += 1
+        n = self.num_trials
+        rewards, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        _step_all(self._state, acts, self.push, self._params, self._steps, s.max_steps, rewards, terminated, truncated)
         final = self.states()
-        terminated = moving & np.all(pos >= s.goal_position, axis=1)
-        truncated = moving & ~terminated & (self._steps >= s.max_steps)
-        rewards = np.where(moving, -1.0, 0.0)
         ended = terminated | truncated
         if ended.any():
             self._start(ended)

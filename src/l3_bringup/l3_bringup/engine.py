@@ -1,0 +1,273 @@
+"""The batch engine: a whole learning job (physics, CB-HARL choice, case retrieval, TD update)
+in one compiled loop per trial, the trials spread over the machine's cores.
+
+It composes the njit pieces of the package cores -- ``l3_sim.core.mountain_car.mountain_car_step``
+(Eq. 9), ``l3_casebase.core.index.best_case`` (Eqs. 8, 11, 14), ``l3_agent.core.heuristics``
+masks (Eqs. 12, 13), ``l3_agent.core.schedule`` (xi, eta, cutoff, kill switch) and
+``l3_agent.core.td.start_trial``/``learn_trial`` (Eqs. 1-4) -- in the order the lockstep runner
+(``l3_agent.core.runner.run_learning``) calls them through Python, so the episodes are the same
+bit for bit (tests/test_engine.py). Trials are independent (own weights, traces, random
+streams and start states), so running each to its end in a thread of its own changes nothing.
+
+Domains with a ``kernel(episodes)`` method (``l3_sim.core.domain.DomainKernel``) run here; the
+others (the PyBullet humanoid) and the node graph use the lockstep runner.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from l3_agent.core.heuristics import CaseHeuristic, StateRuleHeuristic, case_mask_row, rule_mask_row
+from l3_agent.core.job import JobResult, LearningJob, case_samples, make_heuristic
+from l3_agent.core.runner import EpisodeBatch, LearningCurves
+from l3_agent.core.schedule import ScheduleState, end_episode, heuristic_on
+from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, learn_trial, start_trial
+from l3_casebase.core import CaseBase
+from l3_casebase.core.index import METRICS, best_case, build_tree, threshold_cost
+from l3_casebase.core.retrieval import check_query, retrieve
+from l3_sim.core.domain import DomainKernel
+from l3_sim.core.mountain_car import KERNEL_ID as MOUNTAIN_CAR
+from l3_sim.core.mountain_car import mountain_car_step
+
+NO_HEURISTIC, STATE_RULES, CASES = 0, 1, 2
+EPISODES_PER_CALL = 25  # between progress reports and stop checks
+
+
+class HeuristicKernel(NamedTuple):
+    """A heuristic source as arrays: state rules (Eq. 13) or cases (Eq. 12) with their index."""
+
+    type: int
+    kind: int  # index into td.HEURISTIC_KINDS
+    rule_index: np.ndarray
+    rule_below: np.ndarray
+    rule_action: np.ndarray
+    tree: object  # l3_casebase.core.index.CaseTree
+    case_actions: np.ndarray  # source action of each case
+    projections: np.ndarray  # (P, d) Eq. 11 read-outs
+    metric: int
+    bound: float  # the largest accepted cost (index.threshold_cost)
+    target_to_source: np.ndarray
+    action_projection: np.ndarray
+
+
+class EpisodeArrays(NamedTuple):
+    """Per-trial progress through the job, and the learning curves being filled."""
+
+    state: np.ndarray  # (N, d) current state
+    env_steps: np.ndarray  # (N,) steps into the episode
+    episode: np.ndarray  # (N,) episodes finished
+    total: np.ndarray  # (N,) return so far
+    returns: np.ndarray  # (N, E)
+    steps: np.ndarray  # (N, E)
+    xi: np.ndarray  # (N, E)
+    heuristic_fraction: np.ndarray  # (N, E)
+
+
+_EMPTY_I = np.zeros(0, dtype=np.int64)
+_EMPTY_F = np.zeros(0)
+
+
+def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.ndarray | None) -> HeuristicKernel:
+    """The job's heuristic (``l3_agent.core.job.make_heuristic``) in the engine's form."""
+    spec = job.heuristic
+    retriever = None
+    if case_base is not None:
+
+        def retriever(states: np.ndarray):
+            return retrieve(case_base, states, similarity=spec.similarity, threshold=spec.threshold,
+                            projections=spec.projections)  # fmt: skip
+
+    source = make_heuristic(job, retriever, mapping)
+    dummy = build_tree(np.zeros((1, 1)), np.ones((1, 1)))
+    base = dict(
+        type=NO_HEURISTIC,
+        kind=0,
+        rule_index=_EMPTY_I,
+        rule_below=_EMPTY_F,
+        rule_action=_EMPTY_I,
+        tree=dummy,
+        case_actions=_EMPTY_I,
+        projections=np.zeros((1, 1), dtype=np.int64),
+        metric=0,
+        bound=0.0,
+        target_to_source=_EMPTY_I,
+        action_projection=_EMPTY_I,
+    )
+    if source is None:
+        return HeuristicKernel(**base)
+    base["kind"] = HEURISTIC_KINDS.index(source.kind)
+    if isinstance(source, StateRuleHeuristic):
+        index, below, action = source.arrays()
+        return HeuristicKernel(**{**base, "type": STATE_RULES, "rule_index": index, "rule_below": below,
+                                  "rule_action": action})  # fmt: skip
+    assert isinstance(source, CaseHeuristic) and case_base is not None
+    width = len(job.tile_coding.tile_widths)
+    probe = np.zeros((1, width))
+    _, projections = check_query(case_base, probe, spec.similarity, spec.threshold, spec.projections)
+    metric = METRICS[spec.similarity]
+    return HeuristicKernel(
+        **{
+            **base,
+            "type": CASES,
+            "tree": case_base.tree(),
+            "case_actions": case_base.actions,
+            "projections": projections,
+            "metric": metric,
+            "bound": float(threshold_cost(metric, float(spec.threshold))),
+            "target_to_source": source.target_to_source,
+            "action_projection": source.projection_table,
+        }
+    )
+
+
+@njit(cache=True)
+def _fill_mask(i, state, hk, mask):
+    if hk.type == STATE_RULES:
+        rule_mask_row(state, hk.rule_index, hk.rule_below, hk.rule_action, mask[i])
+    elif hk.type == CASES:
+        case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound)
+        action = hk.case_actions[case] if case >= 0 else -1
+        case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])
+    else:
+        mask[i, :] = False
+
+
+@njit(cache=True)
+def _mask_for(i, state, hk, sched, srule, mask):
+    if hk.type != NO_HEURISTIC and heuristic_on(i, sched, srule):
+        _fill_mask(i, state, hk, mask)
+    else:
+        mask[i, :] = False
+
+
+@njit(cache=True)
+def _env_step(kind, state, push_row, params):
+    if kind == MOUNTAIN_CAR:
+        return mountain_car_step(state, push_row, params)
+    raise ValueError("no compiled physics for this domain kind")
+
+
+@njit(cache=True)
+def _begin(starts, ep, hk, sched, srule, rule, coder, lr, mask):
+    for i in range(ep.state.shape[0]):
+        ep.state[i, :] = starts[i, 0]
+        _mask_for(i, ep.state[i], hk, sched, srule, mask)
+        start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr)
+
+
+@njit(cache=True)
+def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
+    """Advance trial i until it has finished ``stop`` episodes (or all of its own)."""
+    episodes = starts.shape[1]
+    last = min(stop, episodes)
+    state = ep.state[i]
+    while ep.episode[i] < last:
+        reward, terminated = _env_step(kind, state, push[lr.actions[i]], params)
+        ep.env_steps[i] += 1
+        truncated = not terminated and ep.env_steps[i] >= max_steps
+        ep.total[i] += reward
+        if terminated:
+            mask[i, :] = False
+        else:
+            _mask_for(i, state, hk, sched, srule, mask)
+        learn_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi, rule, coder, lr)
+        if not (terminated or truncated):
+            continue
+        e = ep.episode[i]
+        length = ep.env_steps[i]
+        ep.returns[i, e] = ep.total[i]
+        ep.steps[i, e] = length
+        ep.xi[i, e] = sched.xi[i]
+        ep.heuristic_fraction[i, e] = lr.overrides[i] / max(length, 1)
+        end_episode(i, ep.total[i], sched, srule)
+        ep.episode[i] += 1
+        ep.total[i] = 0.0
+        ep.env_steps[i] = 0
+        lr.overrides[i] = 0
+        if ep.episode[i] < episodes:
+            state[:] = starts[i, ep.episode[i]]
+            _mask_for(i, state, hk, sched, srule, mask)
+            start_trial(i, state, mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr)
+
+
+@njit(cache=True, nogil=True)
+def _run(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
+    """``_run_trial`` without the GIL, so one Python thread per core runs trials side by side."""
+    _run_trial(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask)
+
+
+def run_batch(
+    kernel: DomainKernel,
+    agent: TDAgent,
+    hk: HeuristicKernel,
+    schedule: ScheduleState,
+    on_episodes: Callable[[EpisodeBatch], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    *,
+    threads: int | None = None,
+) -> LearningCurves:
+    """``run_learning`` for a compiled domain: same arguments in array form, same curves."""
+    n, episodes, d = kernel.starts.shape
+    if n != agent.num_trials:
+        raise ValueError(f"the domain has {n} trials, the agent {agent.num_trials}")
+    ep = EpisodeArrays(
+        np.zeros((n, d)),
+        np.zeros(n, dtype=np.int64),
+        np.zeros(n, dtype=np.int64),
+        np.zeros(n),
+        np.zeros((n, episodes)),
+        np.zeros((n, episodes), dtype=np.int64),
+        np.zeros((n, episodes)),
+        np.zeros((n, episodes)),
+    )
+    mask = np.zeros((n, agent.spec.num_actions), dtype=np.bool_)
+    sched, srule = schedule.arrays, schedule.rule
+    lr, push = agent.learners, np.ascontiguousarray(kernel.push, dtype=np.float64)
+    starts = np.ascontiguousarray(kernel.starts, dtype=np.float64)
+    lr.overrides[:] = 0
+    _begin(starts, ep, hk, sched, srule, agent.rule, agent.coder, lr, mask)
+    done = np.zeros(n, dtype=np.int64)
+    # trials differ in length: the pool hands them out one at a time
+    with ThreadPoolExecutor(max(1, min(threads or os.cpu_count() or 1, n))) as pool:
+        for stop in range(EPISODES_PER_CALL, episodes + EPISODES_PER_CALL, EPISODES_PER_CALL):
+            if should_stop is not None and should_stop():
+                break
+            args = (kernel.kind, kernel.params, push, kernel.max_steps, starts, stop, ep, hk, sched, srule,
+                    agent.rule, agent.coder, lr, mask)  # fmt: skip
+            list(pool.map(lambda i, args=args: _run(i, *args), range(n)))
+            if on_episodes is not None:
+                rows = np.repeat(np.arange(n), ep.episode - done)
+                cols = np.concatenate([np.arange(a, b) for a, b in zip(done, ep.episode, strict=True)])
+                on_episodes(EpisodeBatch(rows, cols, ep.returns[rows, cols], ep.steps[rows, cols],
+                                         ep.xi[rows, cols], ep.heuristic_fraction[rows, cols]))  # fmt: skip
+            done = ep.episode.copy()
+    return LearningCurves(ep.returns, ep.steps, ep.xi, ep.heuristic_fraction)
+
+
+def supports(env) -> bool:
+    """Whether ``env`` has compiled physics the engine can run."""
+    return callable(getattr(env, "kernel", None))
+
+
+def execute_batch(
+    job: LearningJob,
+    env,
+    *,
+    case_base: CaseBase | None = None,
+    mapping: np.ndarray | None = None,
+    on_episodes: Callable[[EpisodeBatch], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
+    threads: int | None = None,
+) -> JobResult:
+    """``l3_agent.core.job.execute`` on the engine: the case base is queried in the kernel."""
+    agent = TDAgent(job.tile_coding, job.learner, job.trials, job.seed)
+    hk = heuristic_kernel(job, case_base, mapping)
+    schedule = ScheduleState(job.schedule, job.trials)
+    curves = run_batch(env.kernel(job.episodes), agent, hk, schedule, on_episodes, should_stop, threads=threads)
+    return JobResult(curves, agent, case_samples(job, env, agent))

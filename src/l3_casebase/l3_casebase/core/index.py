@@ -1,0 +1,215 @@
+"""A k-d tree over case problems: exact best-case search for Eqs. 8, 11 and 14 in O(log M).
+
+The tree splits the widest dimension at the median until a node holds ``LEAF_SIZE`` cases
+and keeps every node's bounding box. A query walks nearer boxes first and prunes a box when a
+lower bound of the cost of any case inside it exceeds the best cost found (costs: lower is
+better):
+
+* ``manhattan``: cost = sum_i |c_i - p_i|; box bound = sum_i gap_i (gap: distance of p to
+  the box along i);
+* ``euclidean``: cost = sqrt(sum_i (c_i - p_i)^2); box bound = sqrt(sum_i gap_i^2);
+* ``gaussian``: cost = -exp(-sum_i ((c_i - p_i) / tau_i)^2), a case with any
+  |c_i - p_i| > tau_i being out of scope (similarity 0); box bound =
+  -exp(-sum_i (gap_i / max tau_i)^2), and a box farther than max tau_i along some i holds no
+  case in scope.
+
+Each bound is below the cost of every case in the box in floating point as well (rounding is
+monotonic), and boxes whose bound equals the best cost are still visited, so the result is the
+one a brute-force scan gives: the lowest cost within the threshold, the lowest case index on
+ties. The search starts with the threshold as best cost, so cases beyond it are never visited.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+METRICS = {"manhattan": 0, "euclidean": 1, "gaussian": 2}
+LEAF_SIZE = 8
+_TINY = 5e-324  # the smallest positive float: a Gaussian similarity must exceed 0
+
+
+class CaseTree(NamedTuple):
+    points: np.ndarray  # (M, d) case problems in tree order
+    scopes: np.ndarray  # (M, d) their scope radii
+    index: np.ndarray  # (M,) case index of each tree position
+    lo: np.ndarray  # (K, d) node boxes
+    hi: np.ndarray  # (K, d)
+    start: np.ndarray  # (K,) first tree position of the node
+    end: np.ndarray  # (K,) one past the last
+    left: np.ndarray  # (K,) child nodes, -1 for a leaf
+    right: np.ndarray  # (K,)
+    scope_max: np.ndarray  # (d,) largest scope radius per attribute
+
+
+@njit(cache=True)
+def _build(points, order, lo, hi, start, end, left, right, leaf_size):
+    count = 1
+    start[0], end[0] = 0, points.shape[0]
+    stack = np.empty(lo.shape[0], dtype=np.int64)
+    top = 0
+    stack[0] = 0
+    d = points.shape[1]
+    while top >= 0:
+        k = stack[top]
+        top -= 1
+        s, e = start[k], end[k]
+        for j in range(d):
+            lo[k, j] = np.inf
+            hi[k, j] = -np.inf
+        for r in range(s, e):
+            for j in range(d):
+                v = points[order[r], j]
+                lo[k, j] = min(lo[k, j], v)
+                hi[k, j] = max(hi[k, j], v)
+        left[k] = right[k] = -1
+        if e - s <= leaf_size:
+            continue
+        dim = 0
+        for j in range(1, d):
+            if hi[k, j] - lo[k, j] > hi[k, dim] - lo[k, dim]:
+                dim = j
+        if hi[k, dim] <= lo[k, dim]:
+            continue  # all cases of the node coincide
+        sub = order[s:e].copy()
+        perm = np.argsort(points[sub, dim], kind="mergesort")
+        order[s:e] = sub[perm]
+        mid = (s + e) // 2
+        left[k], right[k] = count, count + 1
+        start[count], end[count] = s, mid
+        start[count + 1], end[count + 1] = mid, e
+        top += 1
+        stack[top] = count
+        top += 1
+        stack[top] = count + 1
+        count += 2
+    return count
+
+
+def build_tree(problems: np.ndarray, scopes: np.ndarray) -> CaseTree:
+    """The tree of ``problems`` (M, d) with per-case scope radii ``scopes`` (M, d)."""
+    problems = np.ascontiguousarray(problems, dtype=np.float64)
+    m, d = problems.shape
+    if m == 0:
+        raise ValueError("cannot index an empty case base")
+    capacity = 4 * (m // max(LEAF_SIZE // 2, 1)) + 4
+    order = np.arange(m, dtype=np.int64)
+    lo, hi = np.empty((capacity, d)), np.empty((capacity, d))
+    start, end = np.zeros(capacity, dtype=np.int64), np.zeros(capacity, dtype=np.int64)
+    left, right = np.full(capacity, -1, dtype=np.int64), np.full(capacity, -1, dtype=np.int64)
+    k = _build(problems, order, lo, hi, start, end, left, right, LEAF_SIZE)
+    scopes = np.ascontiguousarray(scopes, dtype=np.float64)
+    return CaseTree(
+        problems[order],
+        scopes[order],
+        order,
+        lo[:k].copy(),
+        hi[:k].copy(),
+        start[:k].copy(),
+        end[:k].copy(),
+        left[:k].copy(),
+        right[:k].copy(),
+        scopes.max(axis=0),
+    )
+
+
+@njit(cache=True)
+def _box_bound(tree, k, p, metric):
+    total = 0.0
+    for j in range(p.shape[0]):
+        gap = max(tree.lo[k, j] - p[j], p[j] - tree.hi[k, j], 0.0)
+        if metric == 0:
+            total += gap
+        elif metric == 1:
+            total += gap * gap
+        else:
+            if gap > tree.scope_max[j]:
+                return np.inf
+            scaled = gap / tree.scope_max[j]
+            total += scaled * scaled
+    if metric == 0:
+        return total
+    if metric == 1:
+        return np.sqrt(total)
+    return -np.exp(-total)
+
+
+@njit(cache=True)
+def _case_cost(tree, r, p, metric):
+    total = 0.0
+    for j in range(p.shape[0]):
+        diff = tree.points[r, j] - p[j]
+        if metric == 0:
+            total += abs(diff)
+        elif metric == 1:
+            total += diff * diff
+        else:
+            if abs(diff) > tree.scopes[r, j]:
+                return np.inf
+            scaled = diff / tree.scopes[r, j]
+            total += scaled * scaled
+    if metric == 0:
+        return total
+    if metric == 1:
+        return np.sqrt(total)
+    return -np.exp(-total)
+
+
+@njit(cache=True)
+def threshold_cost(metric, threshold):
+    """The largest accepted cost: the threshold as a distance, or minus it as a similarity."""
+    return threshold if metric != 2 else -max(threshold, _TINY)
+
+
+@njit(cache=True)
+def nearest(tree, p, metric, bound):
+    """(case index, cost) of the best case with cost <= ``bound``; (-1, inf) if there is none."""
+    best_cost = bound
+    best = tree.index.shape[0]  # above every case index: the first case at the bound wins
+    best_r = -1
+    stack = np.empty(64, dtype=np.int64)
+    top = 0
+    stack[0] = 0
+    while top >= 0:
+        k = stack[top]
+        top -= 1
+        if _box_bound(tree, k, p, metric) > best_cost:
+            continue
+        if tree.left[k] < 0:
+            for r in range(tree.start[k], tree.end[k]):
+                cost = _case_cost(tree, r, p, metric)
+                if cost < best_cost or (cost == best_cost and tree.index[r] < best):
+                    best_cost, best, best_r = cost, tree.index[r], r
+            continue
+        near, far = tree.left[k], tree.right[k]
+        if _box_bound(tree, far, p, metric) < _box_bound(tree, near, p, metric):
+            near, far = far, near
+        stack[top + 1] = far
+        stack[top + 2] = near
+        top += 2
+    if best_r < 0:
+        return -1, np.inf
+    return best, best_cost
+
+
+@njit(cache=True)
+def best_case(tree, problem, projections, metric, bound):
+    """Eq. 11: the best case over the projections of one problem (earliest projection on ties).
+
+    Returns (case index or -1, cost, projection index or -1).
+    """
+    best, best_cost, best_p = -1, np.inf, -1
+    for k in range(projections.shape[0]):
+        case, cost = nearest(tree, problem[projections[k]], metric, bound)
+        if case >= 0 and cost < best_cost:
+            best, best_cost, best_p = case, cost, k
+    return best, best_cost, best_p
+
+
+@njit(cache=True)
+def query_many(tree, problems, projections, metric, threshold, case, cost, projection):
+    bound = threshold_cost(metric, threshold)
+    for i in range(problems.shape[0]):
+        case[i], cost[i], projection[i] = best_case(tree, problems[i], projections, metric, bound)

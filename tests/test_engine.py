@@ -1,0 +1,121 @@
+"""The batch engine equals the lockstep reference runner, bit for bit, for every feature."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from l3_agent.core.job import LearningJob, execute
+from l3_bringup.engine import execute_batch, supports
+from l3_casebase.core import CaseBase, retrieve
+from l3_sim.core import make_domain
+
+TILES_3D = {
+    "num_tilings": 8,
+    "memory_size": 8192,
+    "num_actions": 5,
+    "tile_widths": [0.2125, 0.0175, 0.2125, 0.0175],
+    "input_order": [0, 2, 1, 3],
+}
+
+
+def job(**over) -> LearningJob:
+    base = {
+        "domain": "mountain_car_3d",
+        "trials": 4,
+        "episodes": 6,
+        "seed": 3,
+        "domain_options": {"max_steps": 300},
+        "learner": {"algorithm": "sarsa_lambda", "alpha": 0.2, "lambda": 0.95},
+        "tile_coding": TILES_3D,
+    }
+    base.update(over)
+    return LearningJob.from_dict(base)
+
+
+def case_base(seed: int = 0) -> CaseBase:
+    rng = np.random.default_rng(seed)
+    problems = rng.uniform([-1.2, -0.07], [0.6, 0.07], (300, 2))
+    return CaseBase(
+        "cb", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"), problems, rng.integers(0, 3, 300),
+        rng.normal(size=300),
+    )  # fmt: skip
+
+
+CASES = {
+    "type": "cases",
+    "similarity": "manhattan",
+    "threshold": 0.1,
+    "projections": [[0, 1], [2, 3]],
+    "action_projection": [-1, 0, 0, 1, 1],
+}
+MAPPING = np.array([1, 0, 2, 0, 2])
+
+CONFIGS = {
+    "sarsa_lambda": {},
+    "q_lambda_epsilon": {"learner": {"algorithm": "q_lambda", "alpha": 0.2, "lambda": 0.9, "epsilon": 0.1}},
+    "q_learning_uniform_starts": {
+        "learner": {"algorithm": "q_learning", "alpha": 0.3, "epsilon": 0.05},
+        "domain_options": {"max_steps": 200, "start": "uniform", "inelastic_walls": "both"},
+    },
+    "hand_coded_rules": {
+        "heuristic": {"type": "hand_coded", "rules": "mountain_car_3d_velocity", "kind": "constant"},
+        "schedule": {"eta": 1.0, "xi_decay": 0.9},
+    },
+    "cases_eq11_kill_switch": {
+        "heuristic": CASES,
+        "schedule": {"kill_switch_bad_episodes": 2, "bad_return": -250.0, "xi_decay": 0.95},
+    },
+    "cases_gaussian_cutoff": {
+        "heuristic": {**CASES, "similarity": "gaussian", "threshold": 0.2},
+        "schedule": {"cutoff_episode": 3},
+    },
+}
+
+
+@pytest.mark.parametrize("name", list(CONFIGS))
+def test_engine_equals_lockstep_runner(name):
+    j = job(**CONFIGS[name])
+    cb = case_base()
+    options = j.domain_options
+    if j.heuristic.type == "cases":
+        cb.scopes = np.broadcast_to([0.3, 0.03], cb.problems.shape).copy()
+
+        def retriever(states):
+            s = j.heuristic
+            return retrieve(cb, states, similarity=s.similarity, threshold=s.threshold, projections=s.projections)
+    else:
+        retriever = None
+    reference = execute(j, make_domain(j.domain, j.trials, j.seed, **options), retriever=retriever, mapping=MAPPING)
+    env = make_domain(j.domain, j.trials, j.seed, **options)
+    assert supports(env)
+    batch = execute_batch(j, env, case_base=cb, mapping=MAPPING, threads=2)
+    for key in ("returns", "steps", "xi", "heuristic_fraction"):
+        np.testing.assert_array_equal(getattr(batch.curves, key), getattr(reference.curves, key), err_msg=key)
+    np.testing.assert_array_equal(batch.agent.theta, reference.agent.theta)
+    if j.heuristic.type != "none":
+        assert batch.curves.heuristic_fraction.max() > 0  # the heuristic did steer
+
+
+def test_engine_results_do_not_depend_on_threads_and_report_progress():
+    j = job(heuristic=CASES, episodes=30)
+    seen = []
+    one = execute_batch(j, make_domain(j.domain, j.trials, j.seed, **j.domain_options), case_base=case_base(),
+                        mapping=MAPPING, threads=1)  # fmt: skip
+    two = execute_batch(j, make_domain(j.domain, j.trials, j.seed, **j.domain_options), case_base=case_base(),
+                        mapping=MAPPING, threads=2, on_episodes=seen.append)  # fmt: skip
+    np.testing.assert_array_equal(one.curves.returns, two.curves.returns)
+    rows = np.concatenate([b.trials for b in seen])
+    cols = np.concatenate([b.episodes for b in seen])
+    assert sorted(zip(rows.tolist(), cols.tolist(), strict=True)) == [(i, e) for i in range(4) for e in range(30)]
+    np.testing.assert_array_equal(np.concatenate([b.returns for b in seen]), two.curves.returns[rows, cols])
+
+
+def test_engine_stops_when_asked_and_needs_a_case_base_for_cases():
+    j = job(episodes=100)
+    calls = []
+    out = execute_batch(j, make_domain(j.domain, j.trials, j.seed, **j.domain_options),
+                        should_stop=lambda: calls.append(1) or len(calls) > 1)  # fmt: skip
+    assert (out.curves.steps[:, :25] > 0).all() and (out.curves.steps[:, 25:] == 0).all()
+    with pytest.raises(ValueError, match="case retriever and an action mapping"):
+        execute_batch(job(heuristic=CASES), make_domain("mountain_car_3d", 4, 3), mapping=MAPPING)
