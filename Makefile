@@ -26,6 +26,10 @@ demo: build
 test: build
 	$(ENV) && tools/run_tests.sh
 
+# speed and scale figures (issue 5): prints them beside their targets, writes bench/latest.json
+bench: build
+	$(ENV) && python bench/bench.py
+
 lint: .venv/.installed
 	$(ENV) && ruff check src tests tools && ruff format --check src tests tools
 

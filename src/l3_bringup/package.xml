@@ -15,6 +15,7 @@
   <exec_depend>l3_casebase</exec_depend>
   <exec_depend>l3_mapper</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-numba</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>

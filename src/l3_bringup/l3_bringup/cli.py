@@ -3,6 +3,8 @@
     l3 demo                         the three L3 stages through the node graph (small default)
     l3 run CONFIG [--backend B]     an experiment, in-process (default) or through the graph
     l3 reproduce table1|table2|fig5|fig6 [--config C] [--trials N] [--episodes E]
+    l3 analyze BAG [BAG ...]        metrics, report and plots of a run from its bag(s)
+    l3 replay BAG [--rate R]        re-publish a bag's topics in time order
     l3 casebase describe|list|query ...   calls to a running case-base node
     l3 mapper table|map ACTION      calls to a running mapper node
     l3 nodes                        how to start each node here and on a full ROS install
@@ -45,6 +47,7 @@ def cmd_demo(args) -> int:
     import rclpy
     import yaml
 
+    from l3_bringup.bags import write_curves
     from l3_bringup.graph import GraphClient, launch_graph
     from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_graph, write_run
     from l3_bringup.recorder import BagWriter, run_metadata, start_recorder, wait_until_quiet
@@ -66,7 +69,9 @@ def cmd_demo(args) -> int:
                 flush=True,
             )
             client = GraphClient(namespace)
-            bag = BagWriter(run_dir / "bag", run_metadata(yaml.safe_dump(exp.settings, allow_unicode=True)))
+            bag = BagWriter(
+                run_dir / "bag", run_metadata(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True))
+            )
             recorder, stop_recorder = start_recorder(namespace, bag)
             try:
                 for name in client.wait_for_graph():
@@ -75,6 +80,9 @@ def cmd_demo(args) -> int:
                 _wait_for_recorder(recorder, namespace)
                 outputs = run_graph(exp, client, workers=args.workers)
                 wait_until_quiet(bag)
+                for label, curves in outputs.inprocess_curves.items():  # one bag holds every learner
+                    write_curves(bag, f"/{namespace}/inprocess/episode_stats", exp.name, label, curves,
+                                 recorder.get_clock().now().nanoseconds)  # fmt: skip
             finally:
                 stop_recorder()
                 client.destroy()
@@ -147,6 +155,26 @@ def cmd_run(args) -> int:
     doc = write_run(exp, outputs, run_dir, backend="inprocess")
     print(format_table2(algorithm_metrics(doc), PAPER_TABLE2))
     print(run_dir)
+    return 0
+
+
+def cmd_analyze(args) -> int:
+    from l3_bringup.analysis import analyze
+
+    out = args.out or (args.bags[0].parent / "analysis")
+    doc = analyze(args.bags, out, baseline=args.baseline, config=args.config)
+    print(doc["run"]["table"])
+    for line in doc["run"]["damage"]:
+        print(f"damaged: {line}")
+    print(out)
+    return 0
+
+
+def cmd_replay(args) -> int:
+    from l3_bringup.analysis import replay
+
+    count = replay(args.bags, rate=args.rate, namespace=args.namespace)
+    print(f"published {count} messages")
     return 0
 
 
@@ -275,6 +303,17 @@ def parser() -> argparse.ArgumentParser:
     sized(q, "mountain_car")
     q.add_argument("--seeds", type=int, default=10, help="table1: number of mapping seeds")
     q.set_defaults(func=cmd_reproduce)
+    q = sub.add_parser("analyze", help="metrics, tables and plots of a run from its bag(s)")
+    q.add_argument("bags", nargs="+", type=__import__("pathlib").Path, help="bag folders or .mcap files")
+    q.add_argument("--out", type=__import__("pathlib").Path, help="output folder (default: <bag>/../analysis)")
+    q.add_argument("--baseline", help="no-transfer learner (default: the bag's settings)")
+    q.add_argument("--config", help="experiment settings (default: those stored in the bag)")
+    q.set_defaults(func=cmd_analyze)
+    q = sub.add_parser("replay", help="re-publish a bag's topics in time order")
+    q.add_argument("bags", nargs="+", type=__import__("pathlib").Path)
+    q.add_argument("--rate", type=float, default=1.0, help="speed factor (2 = twice as fast)")
+    q.add_argument("--namespace", default="", help="prefix for the republished topics")
+    q.set_defaults(func=cmd_replay)
     q = sub.add_parser("casebase", help="call a running case-base node")
     q.add_argument("action", choices=("describe", "list", "query"))
     q.add_argument("--ns", default="l3", help="graph namespace (the node is <ns>/casebase)")

@@ -41,6 +41,7 @@ class RunOutputs:
     mapping: dict[str, str]  # target action -> source action
     target_returns: dict[str, np.ndarray]
     timings: dict[str, float] = field(default_factory=dict)
+    inprocess_curves: dict = field(default_factory=dict)  # label -> LearningCurves of in-process learners
 
 
 def new_run_dir(experiment: str, root: Path = RUNS_DIR) -> Path:
@@ -94,16 +95,22 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
     )
 
 
-def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: str) -> dict:
-    s = exp.settings
-    m = s.get("metrics", {})
-    metrics = transfer_metrics(
-        outputs.target_returns,
+def experiment_metrics(exp: Experiment, target_returns: dict[str, np.ndarray]) -> dict[str, dict]:
+    """The paper's metrics of each target learner, with the experiment's metric settings."""
+    m = exp.settings.get("metrics", {})
+    return transfer_metrics(
+        target_returns,
         exp.baseline,
         asymptote_window=int(m.get("asymptote_window", 100)),
         smoothing_window=int(m.get("smoothing_window", 25)),
         thresholds=[float(t) for t in m.get("thresholds", [])],
     )
+
+
+def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: str) -> dict:
+    s = exp.settings
+    m = s.get("metrics", {})
+    metrics = experiment_metrics(exp, outputs.target_returns)
     doc = {
         **metrics,  # one key per algorithm, as printed
         "mapping": outputs.mapping,
@@ -191,7 +198,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     }
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    returns = {}
+    returns, local_curves = {}, {}
     local = [label for label in exp.labels if (s["algorithms"][label] or {}).get("backend") == "inprocess"]
     if local:
         jobs = [exp.target_job(label) for label in local]
@@ -199,6 +206,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
             jobs, case_bases, np.asarray(mapping_msg.target_to_source), workers=workers, progress=progress
         ).items():
             returns[label] = curves.returns
+            local_curves[label] = curves
     for label in exp.labels:
         if label in local:
             continue
@@ -206,4 +214,6 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
         with EpisodeProgress(f"{label} (graph)", job.trials * job.episodes, enabled=progress) as bar:
             returns[label] = curves_of(client.run_job(exp.name, "target", job, progress=bar.advance)).returns
     timings["target_learning_s"] = time.perf_counter() - t0
-    return RunOutputs(curves_of(source).returns, case_bases, mapping, {k: returns[k] for k in exp.labels}, timings)
+    return RunOutputs(
+        curves_of(source).returns, case_bases, mapping, {k: returns[k] for k in exp.labels}, timings, local_curves
+    )

@@ -1,7 +1,7 @@
 """Record every topic of a graph namespace to MCAP in the rosbag2 layout.
 
 ``BagWriter`` (no rclpy) wraps the maintained ``rosbags`` writer: rosbag2 version 9
-(``metadata.yaml`` + ``.mcap``), chunked MCAP storage (uncompressed for now), ``cdr``
+(``metadata.yaml`` + ``.mcap``), chunked MCAP storage (zstd-compressed chunks), ``cdr``
 serialisation, ``ros2msg`` schemas with nested definitions and fully qualified type names
 (the L3 interfaces are registered from the installed ``.msg`` files). It refuses to overwrite
 an existing bag and stores the run configuration (settings, seeds, versions, git commit) in
@@ -17,7 +17,7 @@ import importlib
 import threading
 from pathlib import Path
 
-from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 
@@ -34,12 +34,16 @@ def l3_typestore():
 
 
 class BagWriter:
-    def __init__(self, path: str | Path, metadata: dict[str, str] | None = None, typestore=None):
+    def __init__(
+        self, path: str | Path, metadata: dict[str, str] | None = None, typestore=None, *, compress: bool = True
+    ):
         self.path = Path(path)
         if self.path.exists():
             raise FileExistsError(f"bag {self.path} already exists; refusing to overwrite it")
         self.typestore = typestore or l3_typestore()
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
+        if compress:  # zstd per MCAP chunk: the rosbag2 "storage" compression mode
+            self._writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
         for key, value in (metadata or {}).items():
             self._writer.set_custom_data(key, value)
         self._writer.open()
@@ -111,7 +115,7 @@ def start_recorder(namespace: str, bag: BagWriter, *, context=None, period_s: fl
                 def on_message(data, topic=topic, msgtype=msgtype):
                     bag.write(topic, msgtype, node.get_clock().now().nanoseconds, data)
 
-                subscribed[topic] = node.create_subscription(_message_class(msgtype), topic, on_message, qos, raw=True)
+                subscribed[topic] = node.create_subscription(message_class(msgtype), topic, on_message, qos, raw=True)
 
     node.create_timer(period_s, discover)
     executor = SingleThreadedExecutor(context=context)
@@ -129,7 +133,7 @@ def start_recorder(namespace: str, bag: BagWriter, *, context=None, period_s: fl
     return node, stop
 
 
-def _message_class(msgtype: str):
+def message_class(msgtype: str):
     """``pkg/msg/Name`` -> the generated Python class."""
     package, kind, name = msgtype.split("/")
     return getattr(importlib.import_module(f"{package}.{kind}"), name)

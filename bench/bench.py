@@ -1,0 +1,249 @@
+"""Speed and scale benchmarks (issue 5): prints each figure beside its target, writes JSON.
+
+    make bench                       # everything, writes bench/latest.json
+    python bench/bench.py --quick    # 100 target episodes instead of 1000 (about a minute)
+
+Figures, all measured in this one run:
+  * the Table-2 experiment in-process (SARSA(lambda), HA-SARSA(lambda), L3-SARSA(lambda),
+    30 trials x 1000 episodes, stage 1 and 2 included) -> wall time, agent-steps/s per learner,
+    peak RSS;
+  * the graph's tick rate with 30 trials per tick (agent node stepping the sim node) beside
+    the raw rclpy publish->reply round-trip rate between two processes (``bench/echo.py``);
+  * case-query latency p50/p99 in-process at 500 .. 10^6 cases (Eq. 11, two projections), and
+    over the case-base service beside an empty call;
+  * Hebbian mapping time for 100 000 iterations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+from l3_bringup import inprocess
+from l3_bringup.experiment import Experiment, load_experiment
+from l3_bringup.pipeline import git_commit
+from l3_casebase.core import CaseBase, retrieve
+
+HERE = Path(__file__).resolve().parent
+TARGETS = {
+    "mc3d_sarsa_steps_per_s": (">=", 2.0e6),
+    "mc3d_l3_steps_per_s": (">=", 1.5e6),
+    "table2_wall_s": ("<=", 60.0),
+    "graph_tick_ratio": (">=", 0.5),
+    "mapping_100k_s": ("<=", 0.03),
+    "peak_rss_mib": ("<", 1024.0),
+}
+AUTHORS_CPP_STEPS_PER_S = {"sarsa": 420e3, "l3": 305e3}  # issue 5, g++ -O2, one core (not run here)
+
+
+def log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def table2(episodes: int) -> dict:
+    exp = Experiment(load_experiment("mountain_car", {"target": {"episodes": episodes}}))
+    s = exp.settings
+    t_all = time.perf_counter()
+    t0 = time.perf_counter()
+    source = inprocess.run_source(exp.source_job(exp.constructions()), s["source"]["domain"])
+    source_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    mapping = inprocess.run_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2,
+                                    s["source"].get("domain_options"), s["target"].get("domain_options"))  # fmt: skip
+    mapping_s = time.perf_counter() - t0
+    out = {"source_s": source_s, "mapping_s": mapping_s, "learners": {}}
+    for label in exp.labels:
+        job = exp.target_job(label)
+        cb = {c.name: c for c in source.case_bases.values()}.get(job.heuristic.case_base)
+        t0 = time.perf_counter()
+        curves = inprocess.run_target(job, cb, mapping.target_to_source)
+        dt = time.perf_counter() - t0
+        steps = int(curves.steps.sum())
+        out["learners"][label] = {"wall_s": dt, "agent_steps": steps, "steps_per_s": steps / dt}
+    out["wall_s"] = time.perf_counter() - t_all
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+def case_queries(sizes: list[int], repeats: int) -> dict:
+    rng = np.random.default_rng(0)
+    out = {}
+    for m in sizes:
+        problems = rng.uniform([-1.2, -0.07], [0.6, 0.07], (m, 2))
+        cb = CaseBase("bench", "mountain_car_2d", ("x", "x_dot"), ("l", "n", "r"), problems, rng.integers(0, 3, m),
+                      rng.normal(size=m))  # fmt: skip
+        t0 = time.perf_counter()
+        cb.tree()
+        build_s = time.perf_counter() - t0
+        queries = rng.uniform([-1.2, -0.07] * 2, [0.6, 0.07] * 2, (repeats, 1, 4))
+        proj = np.array([[0, 1], [2, 3]])
+        times = []
+        for q in queries:
+            t0 = time.perf_counter_ns()
+            retrieve(cb, q, similarity="manhattan", threshold=0.1, projections=proj)
+            times.append((time.perf_counter_ns() - t0) / 1e3)
+        out[str(m)] = {"p50_us": float(np.percentile(times, 50)), "p99_us": float(np.percentile(times, 99)),
+                       "build_s": build_s}  # fmt: skip
+        log(f"case query {m:>8} cases: p50 {out[str(m)]['p50_us']:.1f} us, p99 {out[str(m)]['p99_us']:.1f} us")
+    return out
+
+
+def mapping_time() -> float:
+    exp = Experiment(load_experiment("mountain_car"))
+    s = dict(exp.settings["mapping"], iterations=100_000)
+    inprocess.run_mapping(s, "mountain_car_2d", "mountain_car_3d", 0)  # warm-up
+    t0 = time.perf_counter()
+    inprocess.run_mapping(s, "mountain_car_2d", "mountain_car_3d", 0)
+    return time.perf_counter() - t0
+
+
+def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
+    """Graph tick rate (30 trials per tick), raw round trip floor, service query latency."""
+    import rclpy
+
+    from l3_bringup.graph import GraphClient, launch_graph
+    from l3_casebase.conversions import case_messages
+    from l3_msgs.srv import DescribeCaseBase, InsertCases, QueryCases
+
+    floor = subprocess.run([sys.executable, str(HERE / "echo.py"), "--trials", "30"], capture_output=True, text=True,
+                           check=True, timeout=120)  # fmt: skip
+    floor_rate = float(json.loads(floor.stdout.strip().splitlines()[-1])["roundtrips_per_s"])
+    rclpy.init()
+    out = {"floor_roundtrips_per_s": floor_rate}
+    with tempfile.TemporaryDirectory() as logs, launch_graph("bench", Path(logs)):
+        client = GraphClient("bench")
+        try:
+            client.wait_for_graph()
+            exp = Experiment(load_experiment("mountain_car"))
+            job = exp.target_job("SARSA(λ)")
+            job = replace(job, episodes=ticks_episodes, domain_options={**job.domain_options, "max_steps": max_steps})
+            t0 = time.perf_counter()
+            result = client.run_job("bench", "target", job, poll_s=0.05)
+            dt = time.perf_counter() - t0
+            steps = np.asarray(result["curves"]["steps"])
+            ticks = int(steps.sum(axis=1).max())
+            out.update(ticks=ticks, ticks_per_s=ticks / dt, trials_per_tick=int(job.trials))
+            log(f"graph: {ticks} ticks of {job.trials} trials in {dt:.1f} s; floor {floor_rate:.0f} round trips/s")
+            rng = np.random.default_rng(0)
+            problems = rng.uniform([-1.2, -0.07], [0.6, 0.07], (500, 2))
+            cb = CaseBase("bench", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"), problems,
+                          rng.integers(0, 3, 500), rng.normal(size=500))  # fmt: skip
+            insert = InsertCases.Request(name="bench", source_domain=cb.source_domain,
+                                         state_names=list(cb.state_names), action_names=list(cb.action_names),
+                                         cases=case_messages(cb))  # fmt: skip
+            client.caller.call(InsertCases, client.service("casebase", "insert"), insert)
+            query = QueryCases.Request(name="bench", dimension=4, problems=[-0.5, 0.0, -0.4, 0.01],
+                                       projection=[0, 1, 2, 3], projection_width=2, similarity="manhattan",
+                                       threshold=0.1)  # fmt: skip
+            empty = DescribeCaseBase.Request(name="bench")
+            for name, srv, req, sub in (("query", QueryCases, query, "query"),
+                                        ("empty", DescribeCaseBase, empty, "describe")):  # fmt: skip
+                path = client.service("casebase", sub)
+                client.caller.call(srv, path, req)
+                times = []
+                for _ in range(calls):
+                    t0 = time.perf_counter_ns()
+                    client.caller.call(srv, path, req)
+                    times.append((time.perf_counter_ns() - t0) / 1e3)
+                out[f"service_{name}_p50_us"] = float(np.percentile(times, 50))
+            log(f"service query p50 {out['service_query_p50_us']:.0f} us, empty {out['service_empty_p50_us']:.0f} us")
+        finally:
+            client.destroy()
+            rclpy.try_shutdown()
+    return out
+
+
+def check(name: str, value: float) -> str:
+    op, target = TARGETS[name]
+    ok = value >= target if op == ">=" else value <= target if op == "<=" else value < target
+    return f"{'meets' if ok else 'MISSES'} target {op} {target:g}"
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="100 target episodes, fewer repeats")
+    parser.add_argument("--no-graph", action="store_true", help="skip the ROS graph figures")
+    parser.add_argument("--out", type=Path, default=HERE / "latest.json")
+    args = parser.parse_args(argv)
+    episodes = 100 if args.quick else 1000
+    sizes = [500, 10_000, 100_000] if args.quick else [500, 10_000, 100_000, 1_000_000]
+
+    log("Hebbian mapping, 100k iterations ...")
+    map_s = mapping_time()
+    log("case queries ...")
+    queries = case_queries(sizes, 500 if args.quick else 2000)
+    log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
+    t2 = table2(episodes)
+    g = {} if args.no_graph else graph(3, 400, 300 if args.quick else 1000)
+
+    sarsa = t2["learners"]["SARSA(λ)"]["steps_per_s"]
+    l3 = t2["learners"]["L3-SARSA(λ)"]["steps_per_s"]
+    doc = {
+        "machine": {
+            "cpus": os.cpu_count(),
+            "processor": platform.processor() or platform.machine(),
+            "python": platform.python_version(),
+            "node": platform.node(),
+        },
+        "git_commit": git_commit(),
+        "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+        "target_episodes": episodes,
+        "mc3d_sarsa_steps_per_s": sarsa,
+        "mc3d_l3_steps_per_s": l3,
+        "table2_wall_s": t2["wall_s"],
+        "table2": t2,
+        "peak_rss_mib": t2["peak_rss_mib"],
+        "case_query_p50_us": {m: q["p50_us"] for m, q in queries.items()},
+        "case_query_p99_us": {m: q["p99_us"] for m, q in queries.items()},
+        "mapping_100k_s": map_s,
+        "ratios": {
+            "sarsa_vs_authors_cpp_figure": sarsa / AUTHORS_CPP_STEPS_PER_S["sarsa"],
+            "l3_vs_authors_cpp_figure": l3 / AUTHORS_CPP_STEPS_PER_S["l3"],
+            "case_query_1e5_over_500": queries["100000"]["p50_us"] / queries["500"]["p50_us"],
+        },
+    }
+    if g:
+        doc.update(graph_ticks_per_s=g["ticks_per_s"], graph_floor_roundtrips_per_s=g["floor_roundtrips_per_s"],
+                   graph=g)  # fmt: skip
+        doc["ratios"]["graph_tick_ratio"] = g["ticks_per_s"] / g["floor_roundtrips_per_s"]
+        doc["ratios"]["service_query_over_empty"] = g["service_query_p50_us"] / g["service_empty_p50_us"]
+    args.out.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
+
+    rows = [
+        ("MC3D SARSA(λ) agent-steps/s, 30 trials", sarsa, "mc3d_sarsa_steps_per_s"),
+        ("MC3D L3-SARSA(λ) agent-steps/s, 30 trials", l3, "mc3d_l3_steps_per_s"),
+        (f"Table-2 experiment wall s ({episodes} target episodes)", t2["wall_s"], "table2_wall_s"),
+        ("peak RSS MiB", t2["peak_rss_mib"], "peak_rss_mib"),
+        ("Hebbian mapping 100k iterations s", map_s, "mapping_100k_s"),
+    ]
+    if g:
+        rows.append(("graph ticks/s over raw round trips/s", doc["ratios"]["graph_tick_ratio"], "graph_tick_ratio"))
+    for text, value, key in rows:
+        print(f"{text:<58} {value:>14,.3f}   {check(key, value)}")
+    for m, q in queries.items():
+        print(f"{'case query p50 / p99 us at ' + m + ' cases':<58} {q['p50_us']:>7.1f} / {q['p99_us']:.1f}")
+    if g:
+        print(f"{'graph ticks/s (30 trials/tick); raw round trips/s':<58} {g['ticks_per_s']:>8.0f}; "
+              f"{g['floor_roundtrips_per_s']:.0f}")  # fmt: skip
+        print(f"{'service query p50 us; empty call p50 us':<58} {g['service_query_p50_us']:>8.0f}; "
+              f"{g['service_empty_p50_us']:.0f}")  # fmt: skip
+    r = doc["ratios"]
+    print(f"ratio to the authors' C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run here): "
+          f"{r['sarsa_vs_authors_cpp_figure']:.2f}x, {r['l3_vs_authors_cpp_figure']:.2f}x")  # fmt: skip
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,109 @@
+"""A recorded graph run (``l3 demo`` on a tiny config): the bag decodes with rosbags and mcap,
+its counts match what the nodes published, its analysis equals the run's metrics.json, and a
+truncated copy reports the file and offset while the part before the damage still analyses."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import yaml
+
+pytestmark = pytest.mark.ros
+pytest.importorskip("rclpy")
+
+TINY = {
+    "base": "demo.yaml",
+    "trials": 2,
+    "source": {"episodes": 12, "domain_options": {"max_steps": 400}},
+    "target": {"episodes": 8, "domain_options": {"max_steps": 300}},
+    "casebase": {"num_cases": 60},
+    "mapping": {"iterations": 20000},
+}
+
+
+@pytest.fixture(scope="module")
+def demo_run(tmp_path_factory, domain_id):
+    from l3_bringup import cli
+    from l3_bringup.experiment import CONFIG_DIR
+
+    root = tmp_path_factory.mktemp("demo")
+    config = root / "tiny.yaml"
+    config.write_text(yaml.safe_dump({**TINY, "base": str(CONFIG_DIR / "demo.yaml")}))
+    assert cli.main(["demo", "--config", str(config), "--runs-dir", str(root / "runs")]) == 0
+    (run_dir,) = (root / "runs").iterdir()
+    return run_dir
+
+
+def test_bag_decodes_with_both_readers_and_counts_match_what_was_published(demo_run):
+    from mcap.reader import make_reader
+    from rosbags.highlevel import AnyReader
+
+    from l3_bringup.recorder import l3_typestore
+
+    bag = demo_run / "bag"
+    stats: dict[str, set] = {}
+    counts: dict[str, int] = {}
+    with AnyReader([bag], default_typestore=l3_typestore()) as reader:
+        for conn, _, raw in reader.messages():
+            msg = reader.deserialize(raw, conn.msgtype)
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+            if conn.msgtype == "l3_msgs/msg/EpisodeStats":
+                stats.setdefault(msg.algorithm, set()).update(
+                    zip(msg.trial.tolist(), msg.episode.tolist(), strict=True)
+                )
+        declared = {c.topic: c.msgcount for c in reader.connections}
+    assert counts == declared  # every message the metadata lists decodes
+    with next(bag.glob("*.mcap")).open("rb") as fh:
+        summary = make_reader(fh).get_summary()
+        assert {ch.message_encoding for ch in summary.channels.values()} == {"cdr"}
+        assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
+        assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
+        assert sum(summary.statistics.channel_message_counts.values()) == sum(counts.values())
+    # the agent published one entry per finished episode, the in-process learners were added
+    expected = {"source": 12, "SARSA(λ)": 8, "HA-SARSA(λ)": 8, "L3-SARSA(λ)": 8}
+    assert {k: len(v) for k, v in stats.items()} == {k: 2 * e for k, e in expected.items()}
+    # the simulator publishes a state per reset and per step, an action per step
+    ns = next(t for t in counts if t.endswith("/target/state")).rsplit("/", 2)[0]
+    for side in ("source", "target"):
+        assert counts[f"{ns}/{side}/state"] > counts[f"{ns}/{side}/action"] > 0
+
+
+def test_analysis_of_the_bag_equals_the_runs_metrics(demo_run, tmp_path):
+    from l3_bringup import cli
+
+    assert cli.main(["analyze", str(demo_run / "bag"), "--out", str(tmp_path / "a")]) == 0
+    from_bag = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    from_run = json.loads((demo_run / "metrics.json").read_text())
+    assert from_bag["run"]["algorithms"] == from_run["run"]["algorithms"]
+    for label in from_run["run"]["algorithms"]:
+        assert from_bag[label] == from_run[label], label
+    assert (tmp_path / "a" / "plots" / "learning_curves.png").stat().st_size > 10_000
+    assert (tmp_path / "a" / "plots" / "t_test.png").exists()
+
+
+def test_truncated_bag_names_file_and_offset_and_the_rest_still_analyses(demo_run, tmp_path, capsys):
+    from l3_bringup.bags import BagDamaged, episode_curves, iter_messages
+
+    data = next((demo_run / "bag").glob("*.mcap")).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: int(len(data) * 0.6)])
+    seen = 0
+    with pytest.raises(BagDamaged) as info:
+        for _ in iter_messages(cut):
+            seen += 1
+    assert seen > 0 and str(cut) in str(info.value) and "byte offset" in str(info.value)
+    assert 0 < info.value.offset <= len(data) * 0.6
+    read = episode_curves([cut])
+    assert read.damage and read.curves  # the messages before the damage were used
+    full = episode_curves([demo_run / "bag"])
+    for label, curves in read.curves.items():
+        e = curves.returns.shape[1]
+        np.testing.assert_array_equal(curves.returns, full.curves[label].returns[:, :e])
+    garbage = tmp_path / "garbage.mcap"
+    garbage.write_bytes(b"not an mcap file at all")
+    with pytest.raises(BagDamaged, match=r"garbage\.mcap"):
+        list(iter_messages(garbage))
+    with pytest.raises(FileNotFoundError, match="no bag at"):
+        list(iter_messages(tmp_path / "missing"))
