@@ -2,7 +2,7 @@
 
     l3 demo                         the three L3 stages through the node graph (small default)
     l3 run CONFIG [--backend B]     an experiment, in-process (default) or through the graph
-    l3 reproduce table1|table2|fig5|fig6 [--config C] [--trials N] [--episodes E]
+    l3 reproduce table1|table2|table3|table4|fig2|fig4|fig5|fig6|fig7 [--config C] [--trials N] [--episodes E]
     l3 analyze BAG [BAG ...]        metrics, report and plots of a run from its bag(s)
     l3 replay BAG [--rate R]        re-publish a bag's topics in time order
     l3 casebase describe|list|query ...   calls to a running case-base node
@@ -299,7 +299,7 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--backend", choices=("inprocess", "graph"), default="inprocess")
     q.set_defaults(func=lambda a: cmd_run(_with_config(a)))
     q = sub.add_parser("reproduce", help="reproduce a table/figure of the paper (full size)")
-    q.add_argument("what", choices=("table1", "table2", "fig5", "fig6"))
+    q.add_argument("what", choices=("table1", "table2", "table3", "table4", "fig2", "fig4", "fig5", "fig6", "fig7"))
     sized(q, "mountain_car")
     q.add_argument("--seeds", type=int, default=10, help="table1: number of mapping seeds")
     q.set_defaults(func=cmd_reproduce)

@@ -9,6 +9,7 @@ return the same ``RunOutputs``; ``write_run`` turns them into the run folder::
         metrics.json     per algorithm: jumpstart, asymptotic_performance, total_reward,
                          transfer_ratio, time_to_threshold; the mapping; stage timings
         curves.npz       per-trial episode returns of every learner (and of the source)
+        bag/             (in-process runs) every learner's episodes as episode_stats (MCAP)
         casebase.sqlite  the case bases built in stage 1
         report.md        the tables, beside the paper's numbers
         plots/*.png      learning curves (Fig. 2 style) and |T| curves (Fig. 4 style)
@@ -85,13 +86,23 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
     )
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    jobs = [exp.target_job(label) for label in exp.labels]
-    curves = inprocess.run_targets(
-        jobs, source.case_bases, mapping.target_to_source, workers=workers, progress=progress
-    )
+    by_name = {cb.name: cb for cb in source.case_bases.values()}
+    curves = {}
+    for label in exp.labels:
+        job = exp.target_job(label)
+        t1 = time.perf_counter()
+        curves[label] = inprocess.run_target(
+            job, by_name.get(job.heuristic.case_base), mapping.target_to_source, progress=progress, workers=workers
+        )
+        timings[f"target_learning_s/{label}"] = time.perf_counter() - t1
     timings["target_learning_s"] = time.perf_counter() - t0
     return RunOutputs(
-        source.curves.returns, source.case_bases, mapping.table(), {k: v.returns for k, v in curves.items()}, timings
+        source.curves.returns,
+        source.case_bases,
+        mapping.table(),
+        {k: v.returns for k, v in curves.items()},
+        timings,
+        curves,
     )
 
 
@@ -133,6 +144,8 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         source=outputs.source_returns,
         **{f"target/{k}": v for k, v in outputs.target_returns.items()},
     )
+    if backend == "inprocess" and outputs.inprocess_curves:
+        write_bag(exp, outputs, run_dir / "bag")
     store = CaseStore(run_dir / "casebase.sqlite")
     for cb in outputs.case_bases.values():
         if cb is not None:
@@ -164,6 +177,21 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         + "\n"
     )
     return doc
+
+
+def write_bag(exp: Experiment, outputs: RunOutputs, path: Path) -> Path:
+    """An in-process run's learners as ``episode_stats`` in a bag, as a graph run records them."""
+    from l3_bringup.bags import write_curves
+    from l3_bringup.recorder import BagWriter, run_metadata
+
+    bag = BagWriter(path, run_metadata(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True)))
+    try:
+        stamp = time.time_ns()
+        for label, curves in outputs.inprocess_curves.items():
+            write_curves(bag, "/inprocess/agent/episode_stats", exp.name, label, curves, stamp)
+    finally:
+        bag.close()
+    return path
 
 
 def algorithm_metrics(doc: dict) -> dict[str, dict]:

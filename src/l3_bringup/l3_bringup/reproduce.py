@@ -108,4 +108,86 @@ def fig6(config: str = "mountain_car", overrides: dict | None = None, workers: i
     )
 
 
-COMMANDS = {"table1": table1, "table2": table2, "fig5": fig5, "fig6": fig6}
+# Table 4: seconds per trial (one core, the authors' 2.66 GHz Xeon VM), mean ± std
+PAPER_TABLE4 = {
+    "SARSA(λ)": "18.2 ± 0.8",
+    "HA-SARSA(λ)": "15.7 ± 1.5",
+    "L3-SARSA(λ)": "9.29 ± 0.08",
+    "case acquisition": "0.11 ± 0.003",
+    "mapping": "0.03 ± 0.0005",
+}
+
+
+def table4(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
+    """Table 4: stage timings of the Table-2 experiment beside the paper's (per trial, one core).
+
+    Our learners run their trials on ``workers`` threads (default: all cores), so the per-trial
+    figure is wall time x threads / trials: core-seconds per trial, the paper's unit.
+    """
+    import os
+
+    exp, outputs, _, run_dir = _run(config, overrides, "table4", workers)
+    t, trials = outputs.timings, int(exp.settings["trials"])
+    threads = min(workers or os.cpu_count() or 1, trials)
+    rows = [(label, t[f"target_learning_s/{label}"]) for label in exp.labels]
+    rows += [("case acquisition", t["source_learning_and_case_acquisition_s"]), ("mapping", t["mapping_s"])]
+    lines = ["| stage | our wall s (all trials) | our core-s per trial | paper s per trial |", "|---|---|---|---|"]
+    table = {}
+    for label, wall in rows:
+        per_trial = wall * threads / trials if label != "mapping" else wall
+        table[label] = {"wall_s": wall, "core_s_per_trial": per_trial, "paper": PAPER_TABLE4.get(label, "")}
+        lines.append(f"| {label} | {wall:.2f} | {per_trial:.3f} | {PAPER_TABLE4.get(label, '–')} |")
+    note = (
+        f"\n{trials} trials on {threads} threads; case acquisition here includes learning the 2D source "
+        "task (the paper times only the acquisition); the mapping is one learn (not per trial)."
+    )
+    text = "\n".join(lines) + note
+    (run_dir / "table4.md").write_text(text + "\n")
+    (run_dir / "table4.json").write_text(json.dumps(table, indent=1, ensure_ascii=False))
+    print(text)
+    return str(run_dir)
+
+
+def table3(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
+    """Table 3 (time to threshold) comes from the Table-2 run: its table has the ToT columns."""
+    return table2(config, overrides, workers)
+
+
+def fig2(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
+    """Fig. 2 (learning curves, error bars every 25 episodes) and Fig. 4 (|T| per episode)
+    are plots of the Table-2 run: ``plots/learning_curves.png`` and ``plots/t_test.png``."""
+    run_dir = table2(config, overrides, workers)
+    print(f"Fig. 2: {run_dir}/plots/learning_curves.png\nFig. 4: {run_dir}/plots/t_test.png")
+    return run_dir
+
+
+def fig7(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
+    """Fig. 7: negative transfer (argmin cases) undone by (a) an eta decay, (b) a xi decay,
+    (c) a heuristic cutoff episode; beside SARSA(λ) and argmin with fixed eta and xi."""
+    argmin = {"heuristic": {"type": "cases"}, "case_base": {"construction": "argmin"}}
+    fixed = {"xi_decay": 1.0, "eta_decay": 1.0, "kill_switch_bad_episodes": None}
+    algorithms = {
+        "SARSA(λ)": {"heuristic": {"type": "none"}},
+        "L3 argmin, fixed η ξ": {**argmin, "schedule": fixed},
+        "L3 argmin, η decay 0.99 (a)": {**argmin, "schedule": {**fixed, "eta_decay": 0.99}},
+        "L3 argmin, ξ decay 0.99 (b)": {**argmin, "schedule": {**fixed, "xi_decay": 0.99}},
+        "L3 argmin, cutoff 100 (c)": {**argmin, "schedule": {**fixed, "cutoff_episode": 100}},
+    }
+    _, outputs, doc, run_dir = _run(config, overrides, "fig7", workers, algorithms)
+    plots.learning_curves(outputs.target_returns, run_dir / "plots" / "fig7.png", error_bars=False,
+                          title="Fig. 7: negative transfer with η decay, ξ decay and cutoff")  # fmt: skip
+    print(format_table2(algorithm_metrics(doc)))
+    return str(run_dir)
+
+
+COMMANDS = {
+    "table1": table1,
+    "table2": table2,
+    "table3": table3,
+    "table4": table4,
+    "fig2": fig2,
+    "fig4": fig2,
+    "fig5": fig5,
+    "fig6": fig6,
+    "fig7": fig7,
+}
