@@ -67,3 +67,15 @@ def test_run_folder(run, tmp_path):
         assert (tmp_path / "plots" / png).stat().st_size > 10_000
     assert CaseStore(tmp_path / "casebase.sqlite").names() == ["mountain_car-argmax"]
     assert "L3-SARSA(λ)" in (tmp_path / "report.md").read_text()
+
+
+def test_inprocess_run_bag_analyses_to_the_same_metrics(run, tmp_path):
+    from l3_bringup.analysis import analyze
+    from l3_bringup.pipeline import write_run
+
+    exp, outputs = run
+    (tmp_path / "run").mkdir()
+    doc = write_run(exp, outputs, tmp_path / "run", backend="inprocess")
+    from_bag = analyze([tmp_path / "run" / "bag"], tmp_path / "analysis")
+    for label in doc["run"]["algorithms"]:
+        assert from_bag[label] == json.loads(json.dumps(doc[label])), label
