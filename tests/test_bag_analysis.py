@@ -61,11 +61,28 @@ def test_bag_decodes_with_both_readers_and_counts_match_what_was_published(demo_
         assert {s.encoding for s in summary.schemas.values()} == {"ros2msg"}
         assert {c.compression for c in summary.chunk_indexes} == {"zstd"}
         assert sum(summary.statistics.channel_message_counts.values()) == sum(counts.values())
+    ns = next(t for t in counts if t.endswith("/target/state")).rsplit("/", 2)[0]
+    # service introspection: every step request and response of the target sim is in bag_services
+    from l3_bringup.bags import iter_messages
+
+    events: dict[str, int] = {}
+    for topic, msgtype, _, msg in iter_messages(demo_run / "bag_services"):
+        events[topic] = events.get(topic, 0) + 1
+        assert msgtype.endswith("_Event") and msg.info.event_type in (1, 2)  # REQUEST_RECEIVED, RESPONSE_SENT
+        if topic.endswith("/target/step/_service_event") and msg.request:
+            assert len(msg.request[0].actions) in (
+                2,
+                1000,
+            )  # contents: the request (agent's 2 trials, mapper's 1000 cars)
+    assert events[f"{ns}/target/step/_service_event"] == 2 * counts[f"{ns}/target/action"]
+    assert events[f"{ns}/agent/control/_service_event"] > 0
+    with next((demo_run / "bag_services").glob("*.mcap")).open("rb") as fh:
+        schemas = {s.name for s in make_reader(fh).get_summary().schemas.values()}
+    assert "l3_msgs/srv/StepDomain_Event" in schemas
     # the agent published one entry per finished episode, the in-process learners were added
     expected = {"source": 12, "SARSA(λ)": 8, "HA-SARSA(λ)": 8, "L3-SARSA(λ)": 8}
     assert {k: len(v) for k, v in stats.items()} == {k: 2 * e for k, e in expected.items()}
     # the simulator publishes a state per reset and per step, an action per step
-    ns = next(t for t in counts if t.endswith("/target/state")).rsplit("/", 2)[0]
     for side in ("source", "target"):
         assert counts[f"{ns}/{side}/state"] > counts[f"{ns}/{side}/action"] > 0
 

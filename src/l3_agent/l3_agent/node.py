@@ -24,6 +24,8 @@ Parameters:
     mapper (string, "mapper"): namespace of the mapper node.
     call_timeout_s (double, 30.0): how long a peer may take to answer one call.
     progress_period_s (double, 1.0): period of the status topic while a job runs.
+    service_introspection (string, "off"): off | metadata | contents: publish each service's
+        request/response events on <service>/_service_event (recorded to the bag).
 """
 
 from __future__ import annotations
@@ -41,7 +43,7 @@ from l3_agent.core.job import LearningJob, execute
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import CaseRetriever, SimClient
 from l3_common.lifecycle import spin_node
-from l3_common.service import guarded
+from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.msg import EpisodeStats, ExperimentStatus, Status
 from l3_msgs.srv import BuildCaseBase, ExperimentControl, GetMappingTable
 
@@ -67,6 +69,7 @@ class AgentNode(Node):
         self._done, self._total, self._stage = 0, 0, ""
         self._result: dict = {}
         self._last_status = 0.0
+        declare_service_introspection(self)
 
     # -- control ---------------------------------------------------------------------------
     def _on_control(self, request: ExperimentControl.Request, response: ExperimentControl.Response):

@@ -9,3 +9,5 @@ target: {episodes: 100}
 algorithms:                     # L3 through the graph; the no-transfer baselines in-process
   SARSA(λ): {backend: inprocess}
   HA-SARSA(λ): {backend: inprocess}
+recording:
+  service_introspection: contents   # off | metadata | contents: service request/response events in the bag

@@ -66,14 +66,18 @@ def _register(store, schema) -> None:
         return
     text = schema.data.decode()
     parts = text.split("\n" + "=" * 80 + "\n")
-    types = get_types_from_msg(parts[0], schema.name)
+    package, kind, base = schema.name.split("/")
+    # rosbags files every parsed type under pkg/msg/; a service event keeps its pkg/srv/ name
+    types = get_types_from_msg(parts[0], f"{package}/msg/{base}")
+    if kind != "msg":
+        types = {schema.name if k == f"{package}/msg/{base}" else k: v for k, v in types.items()}
     for part in parts[1:]:
         header, _, body = part.partition("\n")
         name = header.removeprefix("MSG: ").strip()
         if "/msg/" not in name:
             name = name.replace("/", "/msg/", 1)
         types.update(get_types_from_msg(body, name))
-    store.register(types)
+    store.register({k: v for k, v in types.items() if k not in store.fielddefs})
 
 
 def iter_messages(path: str | Path, topics: set[str] | None = None) -> Iterator[tuple[str, str, int, object]]:

@@ -3,6 +3,7 @@
     l3 demo                         the three L3 stages through the node graph (small default)
     l3 run CONFIG [--backend B]     an experiment, in-process (default) or through the graph
     l3 reproduce table1|table2|table3|table4|fig2|fig4|fig5|fig6|fig7 [--config C] [--trials N] [--episodes E]
+    l3 sweep SWEEP.yaml [--ray ADDR]  a grid of experiments (local processes, or Ray)
     l3 analyze BAG [BAG ...]        metrics, report and plots of a run from its bag(s)
     l3 replay BAG [--rate R]        re-publish a bag's topics in time order
     l3 casebase describe|list|query ...   calls to a running case-base node
@@ -48,7 +49,7 @@ def cmd_demo(args) -> int:
     import yaml
 
     from l3_bringup.bags import write_curves
-    from l3_bringup.graph import GraphClient, launch_graph
+    from l3_bringup.graph import NODES, GraphClient, launch_graph
     from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_graph, write_run
     from l3_bringup.recorder import BagWriter, run_metadata, start_recorder, wait_until_quiet
 
@@ -62,22 +63,24 @@ def cmd_demo(args) -> int:
     )
     rclpy.init()
     try:
-        with launch_graph(namespace, run_dir / "logs") as graph:
+        introspection = str(exp.settings.get("recording", {}).get("service_introspection", "contents"))
+        parameters = {sub: {"service_introspection": introspection} for _, _, sub, _ in NODES}
+        with launch_graph(namespace, run_dir / "logs", parameters=parameters) as graph:
             print(
                 f"started {len(graph.processes)} node processes under /{namespace} "
                 f"(pids {[p.pid for p in graph.processes]})",
                 flush=True,
             )
             client = GraphClient(namespace)
-            bag = BagWriter(
-                run_dir / "bag", run_metadata(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True))
-            )
-            recorder, stop_recorder = start_recorder(namespace, bag)
+            meta = run_metadata(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True))
+            bag = BagWriter(run_dir / "bag", meta)
+            services = BagWriter(run_dir / "bag_services", meta) if introspection != "off" else None
+            recorder, stop_recorder = start_recorder(namespace, bag, services_bag=services)
             try:
                 for name in client.wait_for_graph():
                     print(f"  discovered {name}", flush=True)
                 _one_call_each(client)
-                _wait_for_recorder(recorder, namespace)
+                _wait_for_recorder(recorder, namespace, with_service_events=introspection != "off")
                 outputs = run_graph(exp, client, workers=args.workers)
                 wait_until_quiet(bag)
                 for label, curves in outputs.inprocess_curves.items():  # one bag holds every learner
@@ -86,7 +89,9 @@ def cmd_demo(args) -> int:
             finally:
                 stop_recorder()
                 client.destroy()
-            print(f"recorded {sum(bag.counts.values())} messages on {len(bag.counts)} topics to {bag.path}")
+            for b in (bag, services):
+                if b is not None:
+                    print(f"recorded {sum(b.counts.values())} messages on {len(b.counts)} topics to {b.path}")
         doc = write_run(exp, outputs, run_dir, backend="graph")
     finally:
         rclpy.try_shutdown()
@@ -105,13 +110,22 @@ RECORDED_TOPICS = (
     "agent/episode_stats",
     "agent/status",
 )
+SERVICE_EVENT_TOPICS = (  # Jazzy service introspection, one per service the stages call
+    "source/step/_service_event",
+    "target/step/_service_event",
+    "agent/control/_service_event",
+    "casebase/query/_service_event",
+    "casebase/build/_service_event",
+    "mapper/learn/_service_event",
+)
 
 
-def _wait_for_recorder(recorder, namespace: str, timeout_s: float = 30.0) -> None:
+def _wait_for_recorder(recorder, namespace: str, timeout_s: float = 30.0, *, with_service_events: bool) -> None:
     """Block until the recorder is subscribed and matched to every topic of the graph."""
     import time
 
-    wanted = {f"/{namespace}/{t}" for t in RECORDED_TOPICS}
+    names = RECORDED_TOPICS + (SERVICE_EVENT_TOPICS if with_service_events else ())
+    wanted = {f"/{namespace}/{t}" for t in names}
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         subs = recorder.subscriptions_by_topic
@@ -175,6 +189,16 @@ def cmd_replay(args) -> int:
 
     count = replay(args.bags, rate=args.rate, namespace=args.namespace)
     print(f"published {count} messages")
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from l3_bringup.sweep import run_sweep
+
+    out = run_sweep(args.sweep_file, args.runs_dir, ray_address=args.ray, workers=args.workers,
+                    threads_per_point=args.threads)  # fmt: skip
+    print((out / "sweep.md").read_text())
+    print(out)
     return 0
 
 
@@ -303,6 +327,13 @@ def parser() -> argparse.ArgumentParser:
     sized(q, "mountain_car")
     q.add_argument("--seeds", type=int, default=10, help="table1: number of mapping seeds")
     q.set_defaults(func=cmd_reproduce)
+    q = sub.add_parser("sweep", help="a grid of experiments, on local processes or a Ray cluster")
+    q.add_argument("sweep_file", type=__import__("pathlib").Path)
+    q.add_argument("--ray", metavar="ADDRESS", help="run on Ray: 'local', 'auto' or ray://host:port")
+    q.add_argument("--workers", type=int, help="local processes (default: cores)")
+    q.add_argument("--threads", type=int, default=1, help="threads (trials in parallel) per point")
+    q.add_argument("--runs-dir", default="runs", type=__import__("pathlib").Path)
+    q.set_defaults(func=cmd_sweep)
     q = sub.add_parser("analyze", help="metrics, tables and plots of a run from its bag(s)")
     q.add_argument("bags", nargs="+", type=__import__("pathlib").Path, help="bag folders or .mcap files")
     q.add_argument("--out", type=__import__("pathlib").Path, help="output folder (default: <bag>/../analysis)")

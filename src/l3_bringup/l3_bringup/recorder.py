@@ -14,6 +14,7 @@ the namespace as it appears, and hands each message to the writer with its recei
 from __future__ import annotations
 
 import importlib
+import re
 import threading
 from pathlib import Path
 
@@ -26,11 +27,33 @@ def l3_typestore():
     from ament_index_python.packages import get_package_share_directory
 
     store = get_typestore(Stores.ROS2_JAZZY)
+    share = Path(get_package_share_directory("l3_msgs"))
     types = {}
-    for path in sorted((Path(get_package_share_directory("l3_msgs")) / "msg").glob("*.msg")):
+    for path in sorted((share / "msg").glob("*.msg")):
         types.update(get_types_from_msg(path.read_text(), f"l3_msgs/msg/{path.stem}"))
+    for path in sorted((share / "srv").glob("*.srv")):  # introspection events: <Srv>_Event
+        request, response = re.split(r"^---\s*$", path.read_text(), maxsplit=1, flags=re.M)
+        stem = path.stem
+        event = f"service_msgs/ServiceEventInfo info\n{stem}_Request[<=1] request\n{stem}_Response[<=1] response\n"
+        for suffix, text in (("_Request", request), ("_Response", response), ("_Event", event)):
+            # parsed as l3_msgs/msg/ (so bare names resolve there) and kept there as the alias the
+            # ros2msg schema text is generated from; filed under l3_msgs/srv/ for decoding
+            parsed = get_types_from_msg(text, f"l3_msgs/msg/{stem}{suffix}")
+            types.update(parsed)
+            types.update(_renamed(parsed, f"l3_msgs/msg/{stem}_", f"l3_msgs/srv/{stem}_"))
     store.register(types)
     return store
+
+
+def _renamed(value, old: str, new: str):
+    """``value`` (a rosbags type dict) with every type name starting ``old`` starting ``new``."""
+    if isinstance(value, str):
+        return new + value[len(old) :] if value.startswith(old) else value
+    if isinstance(value, dict):
+        return {_renamed(k, old, new): _renamed(v, old, new) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return type(value)(_renamed(v, old, new) for v in value)
+    return value
 
 
 class BagWriter:
@@ -55,11 +78,20 @@ class BagWriter:
         with self._lock:
             conn = self._connections.get(topic)
             if conn is None:
-                conn = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+                conn = self._writer.add_connection(topic, msgtype, **self._definition(msgtype))
                 self._connections[topic] = conn
                 self.counts[topic] = 0
             self._writer.write(conn, timestamp_ns, data)
             self.counts[topic] += 1
+
+    def _definition(self, msgtype: str) -> dict:
+        """How rosbags learns a type: the type store, or for a service event type (which rosbags
+        cannot name) the ros2msg text and RIHS01 hash of its ``pkg/msg/`` alias."""
+        if "/srv/" not in msgtype:
+            return {"typestore": self.typestore}
+        alias = msgtype.replace("/srv/", "/msg/", 1)
+        msgdef, _ = self.typestore.generate_msgdef(alias, ros_version=2)
+        return {"msgdef": msgdef, "rihs01": self.typestore.hash_rihs01(alias)}
 
     def close(self) -> None:
         with self._lock:
@@ -96,8 +128,16 @@ def wait_until_quiet(bag: BagWriter, quiet_s: float = 0.5, timeout_s: float = 30
         last = now
 
 
-def start_recorder(namespace: str, bag: BagWriter, *, context=None, period_s: float = 0.2):
-    """A recorder node for ``/<namespace>`` spinning in a thread; returns (node, stop)."""
+def start_recorder(
+    namespace: str, bag: BagWriter, *, services_bag: BagWriter | None = None, context=None, period_s: float = 0.2
+):
+    """A recorder node for ``/<namespace>`` spinning in a thread; returns (node, stop).
+
+    Service introspection events (``<pkg>/srv/<Srv>_Event``) go to ``services_bag`` (skipped
+    without one): rosbags (0.11) cannot read a bag with ``srv`` types in it (its AnyReader
+    parses every connection as ``pkg/msg/``), so they get a bag of their own and ``bag`` stays
+    readable by every tool; ``ros2 bag``, the mcap tools and ``l3 analyze`` read both.
+    """
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -111,9 +151,12 @@ def start_recorder(namespace: str, bag: BagWriter, *, context=None, period_s: fl
         for topic, types in node.get_topic_names_and_types():
             if topic.startswith(prefix) and topic not in subscribed and types:
                 msgtype = types[0]
+                target = services_bag if "/srv/" in msgtype else bag
+                if target is None:
+                    continue
 
-                def on_message(data, topic=topic, msgtype=msgtype):
-                    bag.write(topic, msgtype, node.get_clock().now().nanoseconds, data)
+                def on_message(data, topic=topic, msgtype=msgtype, target=target):
+                    target.write(topic, msgtype, node.get_clock().now().nanoseconds, data)
 
                 subscribed[topic] = node.create_subscription(message_class(msgtype), topic, on_message, qos, raw=True)
 
@@ -128,12 +171,18 @@ def start_recorder(namespace: str, bag: BagWriter, *, context=None, period_s: fl
         thread.join(timeout=5.0)
         node.destroy_node()
         bag.close()
+        if services_bag is not None:
+            services_bag.close()
 
     node.subscriptions_by_topic = subscribed
     return node, stop
 
 
 def message_class(msgtype: str):
-    """``pkg/msg/Name`` -> the generated Python class."""
+    """``pkg/msg/Name`` (or ``pkg/srv/Name_Event``) -> the generated Python class."""
     package, kind, name = msgtype.split("/")
-    return getattr(importlib.import_module(f"{package}.{kind}"), name)
+    module = importlib.import_module(f"{package}.{kind}")
+    if kind == "srv" and "_" in name and not hasattr(module, name):
+        base, _, part = name.rpartition("_")
+        return getattr(getattr(module, base), part)
+    return getattr(module, name)

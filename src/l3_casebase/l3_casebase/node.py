@@ -17,6 +17,8 @@ Parameters:
     default_case_base (string, ""): case base used when a request names none.
     similarity (string, "manhattan"): default similarity (manhattan, euclidean, gaussian).
     threshold (double, 0.1): default retrieval threshold (distance <=, or similarity >=).
+    service_introspection (string, "off"): off | metadata | contents: publish each service's
+        request/response events on <service>/_service_event (recorded to the bag).
 """
 
 from __future__ import annotations
@@ -30,7 +32,7 @@ from l3_casebase.conversions import case_messages, cases_from_messages, info_mes
 from l3_casebase.core import SIMILARITIES, CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
 from l3_common.arrays import rows
 from l3_common.lifecycle import spin_node
-from l3_common.service import guarded
+from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.srv import BuildCaseBase, CaseBaseFile, DescribeCaseBase, InsertCases, ListCases, QueryCases
 
 
@@ -55,6 +57,7 @@ class CaseBaseNode(Node):
         ):
             self.create_service(srv, name, guarded(self, name)(callback))
         self.get_logger().info(f"case bases in {database}: {self.store.names()}")
+        declare_service_introspection(self)
 
     def _name(self, requested: str) -> str:
         name = requested or self.get_parameter("default_case_base").value

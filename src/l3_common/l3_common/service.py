@@ -68,3 +68,28 @@ def guarded(node, name: str):
         return serve
 
     return wrap
+
+
+INTROSPECTION_MODES = ("off", "metadata", "contents")
+_RCLPY_SERVICE_PACKAGES = ("rcl_interfaces", "type_description_interfaces")
+
+
+def declare_service_introspection(node) -> str:
+    """Declare ``service_introspection`` and apply it to every service the node created.
+
+    Jazzy service introspection: with ``metadata`` or ``contents`` each service publishes its
+    request/response events on ``<service>/_service_event`` (``<pkg>/srv/<Srv>_Event``), which
+    the recorder writes to the bag like any topic. Call at the end of the node's ``__init__``.
+    """
+    from rclpy.qos import qos_profile_services_default
+    from rclpy.service_introspection import ServiceIntrospectionState
+
+    mode = node.declare_parameter("service_introspection", "off").value
+    if mode not in INTROSPECTION_MODES:
+        raise ValueError(f"service_introspection must be one of {INTROSPECTION_MODES}, got {mode!r}")
+    if mode != "off":
+        state = getattr(ServiceIntrospectionState, mode.upper())
+        for service in node.services:  # the node's own; rclpy's built-in ones stay as they are
+            if not service.srv_type.__module__.startswith(_RCLPY_SERVICE_PACKAGES):
+                service.configure_introspection(node.get_clock(), qos_profile_services_default, state)
+    return mode

@@ -24,6 +24,8 @@ Parameters:
     target_sim (string, "target"): namespace of the target simulator node.
     source_consequences (int[], [1]): source state indices whose change measures an action.
     target_consequences (int[], [1, 3]): target state indices whose change measures an action.
+    service_introspection (string, "off"): off | metadata | contents: publish each service's
+        request/response events on <service>/_service_event (recorded to the bag).
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ from rclpy.node import Node
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import SimClient
 from l3_common.lifecycle import spin_node
-from l3_common.service import guarded
+from l3_common.service import declare_service_introspection, guarded
 from l3_mapper.conversions import mapping_message
 from l3_mapper.core import HebbianSettings, VelocityChangeProbe, learn_mapping
 from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction
@@ -61,6 +63,7 @@ class MapperNode(Node):
         self.create_service(LearnMapping, "learn", guarded(self, "learn")(self._on_learn))
         self.create_service(MapAction, "map", guarded(self, "map")(self._on_map))
         self.create_service(GetMappingTable, "get_table", guarded(self, "get_table")(self._on_table))
+        declare_service_introspection(self)
 
     def _settings(self, request: LearnMapping.Request) -> HebbianSettings:
         p = self.get_parameter

@@ -15,7 +15,9 @@ Parameters:
     num_trials (int, 1): parallel trials.
     seed (int, 0): seed of the per-trial start-state streams.
     options_yaml (string, ""): domain settings, e.g. "{max_steps: 5000}".
-    publish_state (bool, true): publish the state/action topics.
+    publish_state (bool, true): publish the state/action topics (while anyone subscribes).
+    service_introspection (string, "off"): off | metadata | contents: publish each service's
+        request/response events on <service>/_service_event (recorded to the bag).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from l3_common.arrays import flat
 from l3_common.lifecycle import spin_node
-from l3_common.service import guarded
+from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.msg import BatchAction, BatchState
 from l3_msgs.srv import ResetDomain, StepDomain
 from l3_sim.conversions import action_message, parse_options, state_message
@@ -53,6 +55,7 @@ class SimNode(Node):
         self.create_service(ResetDomain, "reset", guarded(self, "reset")(self._on_reset))
         self.create_service(StepDomain, "step", guarded(self, "step")(self._on_step))
         self.get_logger().info(f"serving {self.domain.name} x {self.domain.num_trials} trials")
+        declare_service_introspection(self)
 
     def _reset_counters(self) -> None:
         n = self.domain.num_trials
@@ -88,7 +91,7 @@ class SimNode(Node):
         self._steps[moving] += 1
         self._steps[ended] = 0
         self._episodes[ended] += 1
-        if self._publish:
+        if self._publish and self.action_pub.get_subscription_count():
             self.action_pub.publish(action_message(self.domain.name, actions, self.get_clock().now().to_msg()))
         self._emit(result.states)
         response.states = flat(result.states)
@@ -99,7 +102,8 @@ class SimNode(Node):
         return response
 
     def _emit(self, states: np.ndarray) -> None:
-        if self._publish:
+        # observers only: with nobody subscribed (a bare experiment) the per-step messages are skipped
+        if self._publish and self.state_pub.get_subscription_count():
             stamp = self.get_clock().now().to_msg()
             self.state_pub.publish(state_message(self.domain, states, self._episodes, self._steps, stamp))
 

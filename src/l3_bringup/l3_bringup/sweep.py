@@ -1,0 +1,165 @@
+"""Experiment sweeps: a grid of experiment settings, each point a full in-process run.
+
+A sweep file names an experiment and a grid of dotted setting keys to values::
+
+    sweep: lambda_and_seeds
+    experiment: mountain_car          # a packaged config or a path
+    overrides: {trials: 10}           # applied to every point
+    grid:
+      seed: [0, 1, 2]
+      target.learner.lambda: [0.9, 0.95]
+      algorithms: [[SARSA(λ), L3-SARSA(λ)]]   # a list value selects learners by label
+
+Every combination (cartesian product, in file order) is one point: its run folder
+``<out>/<sweep>/<k>-<key=value,...>/`` is what ``l3 run`` writes (metrics.json, report.md,
+curves.npz, bag/, plots/); ``sweep.json`` and ``sweep.md`` collect every point's metrics.
+
+Points run on Ray when an address is given (``"auto"``, ``"local"`` for a fresh local
+instance, or ``ray://host:10001``), otherwise in local worker processes; each point runs its
+trials on ``threads_per_point`` threads. Results do not depend on where a point ran.
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+import json
+import multiprocessing as mp
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+
+import yaml
+
+from l3_bringup.experiment import Experiment, config_path, deep_merge, load_experiment
+
+
+@dataclass(frozen=True)
+class SweepPoint:
+    index: int
+    values: dict  # dotted key -> value
+    settings: dict  # resolved experiment settings
+
+    @property
+    def name(self) -> str:
+        def short(v):
+            return "+".join(map(str, v)) if isinstance(v, list) else str(v)
+
+        label = ",".join(f"{k.rsplit('.', 1)[-1]}={short(v)}" for k, v in self.values.items())
+        return f"{self.index:03d}-{label}".replace("/", "_").replace(" ", "")
+
+
+def _set_dotted(settings: dict, key: str, value) -> None:
+    if key == "algorithms" and isinstance(value, list):
+        unknown = [v for v in value if v not in settings["algorithms"]]
+        if unknown:
+            raise ValueError(f"sweep: unknown algorithm label(s) {unknown}; known: {list(settings['algorithms'])}")
+        settings["algorithms"] = {k: settings["algorithms"][k] for k in value}
+        if settings["baseline"] not in value:
+            raise ValueError(f"sweep: the algorithms {value} must include the baseline {settings['baseline']!r}")
+        return
+    node = settings
+    parts = key.split(".")
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ValueError(f"sweep: {key!r} goes through a non-mapping setting")
+    node[parts[-1]] = value
+
+
+def load_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
+    """The sweep's name and its points; errors name the bad key."""
+    path = config_path(str(path))  # a path, or the name of a packaged sweep file
+    spec = yaml.safe_load(path.read_text()) or {}
+    unknown = sorted(set(spec) - {"sweep", "experiment", "overrides", "grid"})
+    if unknown:
+        raise ValueError(f"sweep file {path}: unknown key(s) {unknown}")
+    experiment = str(spec.get("experiment", "mountain_car"))
+    if not Path(experiment).is_absolute() and (path.parent / experiment).is_file():
+        experiment = str(path.parent / experiment)
+    config_path(experiment)  # fails early with the config's name
+    base = load_experiment(experiment, spec.get("overrides") or {})
+    grid = spec.get("grid") or {}
+    if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
+        raise ValueError(f"sweep file {path}: grid must map setting keys to non-empty lists")
+    points = []
+    for k, combo in enumerate(itertools.product(*grid.values())):
+        values = dict(zip(grid, combo, strict=True))
+        settings = copy.deepcopy(base)
+        for key, value in values.items():
+            _set_dotted(settings, key, value)
+        settings = deep_merge(settings, {})
+        Experiment(settings).labels  # noqa: B018 - validates the algorithms section
+        points.append(SweepPoint(k, values, settings))
+    return str(spec.get("sweep", path.stem)), points
+
+
+def run_point(point: SweepPoint, out_dir: str, threads: int | None, progress: bool = False) -> dict:
+    """Run one point (in whichever process or Ray worker this is) and write its run folder."""
+    from l3_bringup.pipeline import algorithm_metrics, run_inprocess, write_run
+
+    exp = Experiment(point.settings)
+    run_dir = Path(out_dir) / point.name
+    run_dir.mkdir(parents=True, exist_ok=False)
+    outputs = run_inprocess(exp, workers=threads, progress=progress)
+    doc = write_run(exp, outputs, run_dir, backend="inprocess")
+    return {"point": point.name, "values": point.values, "run_dir": str(run_dir), "metrics": algorithm_metrics(doc)}
+
+
+def run_sweep(
+    path: str | Path,
+    out_root: str | Path = "runs",
+    *,
+    ray_address: str | None = None,
+    workers: int | None = None,
+    threads_per_point: int = 1,
+) -> Path:
+    """Run every point; returns the sweep folder (sweep.json, sweep.md, one run folder per point)."""
+    name, points = load_sweep(path)
+    out_dir = Path(out_root) / name
+    out_dir.mkdir(parents=True, exist_ok=False)
+    if ray_address:
+        results = _run_on_ray(points, out_dir, ray_address, threads_per_point)
+    else:
+        count = max(1, min(workers or mp.cpu_count(), len(points)))
+        if count == 1:
+            results = [run_point(p, str(out_dir), threads_per_point) for p in points]
+        else:
+            with ProcessPoolExecutor(count, mp_context=mp.get_context("spawn")) as pool:
+                results = list(pool.map(run_point, points, [str(out_dir)] * len(points),
+                                        [threads_per_point] * len(points)))  # fmt: skip
+    (out_dir / "sweep.json").write_text(json.dumps(results, indent=1, ensure_ascii=False))
+    (out_dir / "sweep.md").write_text(_table(name, results))
+    return out_dir
+
+
+def _run_on_ray(points: list[SweepPoint], out_dir: Path, address: str, threads: int) -> list[dict]:
+    import ray
+    from tqdm import tqdm
+
+    if address == "local":
+        ray.init(include_dashboard=False, log_to_driver=False)
+    else:
+        ray.init(address=address, include_dashboard=False, log_to_driver=False)
+    try:
+        remote = ray.remote(num_cpus=threads)(run_point)
+        pending = {remote.remote(p, str(out_dir), threads): p.index for p in points}
+        results: dict[int, dict] = {}
+        with tqdm(total=len(points), desc="sweep (ray)", unit="point") as bar:
+            while pending:
+                done, _ = ray.wait(list(pending), num_returns=1)
+                for ref in done:
+                    results[pending.pop(ref)] = ray.get(ref)
+                    bar.update(1)
+        return [results[p.index] for p in points]
+    finally:
+        ray.shutdown()
+
+
+def _table(name: str, results: list[dict]) -> str:
+    from l3_bringup.metrics import format_table2
+
+    parts = [f"# Sweep {name}", ""]
+    for r in results:
+        parts += [f"## {r['point']}", "", "```", format_table2(r["metrics"]), "```", ""]
+    return "\n".join(parts)
