@@ -127,6 +127,8 @@ def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
             client.wait_for_graph()
             exp = Experiment(load_experiment("mountain_car"))
             job = exp.target_job("SARSA(λ)")
+            warm = replace(job, episodes=1, domain_options={**job.domain_options, "max_steps": 20})
+            client.run_job("bench-warmup", "target", warm, poll_s=0.05)  # the agent's JIT cache loads, peers connect
             job = replace(job, episodes=ticks_episodes, domain_options={**job.domain_options, "max_steps": max_steps})
             t0 = time.perf_counter()
             result = client.run_job("bench", "target", job, poll_s=0.05)

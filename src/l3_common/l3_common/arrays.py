@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import array
+
 import numpy as np
 
 
@@ -20,9 +22,16 @@ def rows(values, width: int, name: str, *, count: int | None = None) -> np.ndarr
     return out
 
 
-def flat(array) -> list[float]:
-    return np.asarray(array, dtype=np.float64).ravel().tolist()
+def flat(values) -> array.array:
+    """A float64 message field (``array.array('d')``: rclpy's setters take it without a
+    per-element check, which for lists costs more than the DDS round trip)."""
+    return array.array("d", np.ascontiguousarray(values, dtype=np.float64).tobytes())
 
 
-def int_list(array) -> list[int]:
-    return [int(v) for v in np.asarray(array).ravel()]
+def int32s(values) -> array.array:
+    """An int32 message field, as ``flat``."""
+    return array.array("i", np.ascontiguousarray(values, dtype=np.int32).tobytes())
+
+
+def int_list(values) -> list[int]:
+    return [int(v) for v in np.asarray(values).ravel()]

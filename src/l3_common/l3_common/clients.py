@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 import yaml
 
-from l3_common.arrays import flat, rows
+from l3_common.arrays import flat, int32s, rows
 from l3_common.caller import ServiceCaller
 from l3_msgs.srv import QueryCases, ResetDomain, StepDomain
 
@@ -68,7 +68,7 @@ class SimClient:
     def step(self, actions: np.ndarray) -> _Step:
         if not self._configured:
             raise RuntimeError("SimClient.step before reset")
-        request = StepDomain.Request(actions=[int(a) for a in actions])
+        request = StepDomain.Request(actions=int32s(actions))
         r = self.caller.call(StepDomain, self.prefix + "step", request)
         d, n = self.dimension, self.num_trials
         return _Step(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import yaml
 
-from l3_common.arrays import flat
+from l3_common.arrays import flat, int32s
 from l3_msgs.msg import BatchAction, BatchState
 
 
@@ -39,5 +39,5 @@ def action_message(domain_name: str, actions: np.ndarray, stamp) -> BatchAction:
     msg = BatchAction()
     msg.header.stamp = stamp
     msg.domain = domain_name
-    msg.actions = [int(a) for a in actions]
+    msg.actions = int32s(actions)
     return msg
