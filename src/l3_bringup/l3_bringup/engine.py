@@ -29,7 +29,7 @@ from l3_agent.core.runner import EpisodeBatch, LearningCurves
 from l3_agent.core.schedule import ScheduleState, end_episode, heuristic_on
 from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, learn_trial, start_trial
 from l3_casebase.core import CaseBase
-from l3_casebase.core.index import METRICS, best_case, build_tree, threshold_cost
+from l3_casebase.core.index import METRICS, STACK_SIZE, best_case, build_tree, threshold_cost
 from l3_casebase.core.retrieval import check_query, retrieve
 from l3_sim.core.domain import DomainKernel
 from l3_sim.core.mountain_car import KERNEL_ID as MOUNTAIN_CAR
@@ -67,6 +67,8 @@ class EpisodeArrays(NamedTuple):
     steps: np.ndarray  # (N, E)
     xi: np.ndarray  # (N, E)
     heuristic_fraction: np.ndarray  # (N, E)
+    point: np.ndarray  # (N, case dimension) retrieval scratch
+    stack: np.ndarray  # (N, index.STACK_SIZE) retrieval scratch
 
 
 _EMPTY_I = np.zeros(0, dtype=np.int64)
@@ -126,27 +128,27 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     )
 
 
-@njit(cache=True)
-def _fill_mask(i, state, hk, mask):
+@njit(cache=True, inline="always")
+def _fill_mask(i, state, hk, mask, ep):
     if hk.type == STATE_RULES:
         rule_mask_row(state, hk.rule_index, hk.rule_below, hk.rule_action, mask[i])
     elif hk.type == CASES:
-        case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound)
+        case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound, ep.point[i], ep.stack[i])
         action = hk.case_actions[case] if case >= 0 else -1
         case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])
     else:
         mask[i, :] = False
 
 
-@njit(cache=True)
-def _mask_for(i, state, hk, sched, srule, mask):
+@njit(cache=True, inline="always")
+def _mask_for(i, state, hk, sched, srule, mask, ep):
     if hk.type != NO_HEURISTIC and heuristic_on(i, sched, srule):
-        _fill_mask(i, state, hk, mask)
+        _fill_mask(i, state, hk, mask, ep)
     else:
         mask[i, :] = False
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _env_step(kind, state, push_row, params):
     if kind == MOUNTAIN_CAR:
         return mountain_car_step(state, push_row, params)
@@ -157,7 +159,7 @@ def _env_step(kind, state, push_row, params):
 def _begin(starts, ep, hk, sched, srule, rule, coder, lr, mask):
     for i in range(ep.state.shape[0]):
         ep.state[i, :] = starts[i, 0]
-        _mask_for(i, ep.state[i], hk, sched, srule, mask)
+        _mask_for(i, ep.state[i], hk, sched, srule, mask, ep)
         start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr)
 
 
@@ -175,7 +177,7 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         if terminated:
             mask[i, :] = False
         else:
-            _mask_for(i, state, hk, sched, srule, mask)
+            _mask_for(i, state, hk, sched, srule, mask, ep)
         learn_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi, rule, coder, lr)
         if not (terminated or truncated):
             continue
@@ -192,7 +194,7 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         lr.overrides[i] = 0
         if ep.episode[i] < episodes:
             state[:] = starts[i, ep.episode[i]]
-            _mask_for(i, state, hk, sched, srule, mask)
+            _mask_for(i, state, hk, sched, srule, mask, ep)
             start_trial(i, state, mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr)
 
 
@@ -225,6 +227,8 @@ def run_batch(
         np.zeros((n, episodes), dtype=np.int64),
         np.zeros((n, episodes)),
         np.zeros((n, episodes)),
+        np.zeros((n, hk.projections.shape[1])),
+        np.zeros((n, STACK_SIZE), dtype=np.int64),
     )
     mask = np.zeros((n, agent.spec.num_actions), dtype=np.bool_)
     sched, srule = schedule.arrays, schedule.rule

@@ -115,7 +115,7 @@ def build_tree(problems: np.ndarray, scopes: np.ndarray) -> CaseTree:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _box_bound(tree, k, p, metric):
     total = 0.0
     for j in range(p.shape[0]):
@@ -136,7 +136,7 @@ def _box_bound(tree, k, p, metric):
     return -np.exp(-total)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _case_cost(tree, r, p, metric):
     total = 0.0
     for j in range(p.shape[0]):
@@ -157,19 +157,24 @@ def _case_cost(tree, r, p, metric):
     return -np.exp(-total)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def threshold_cost(metric, threshold):
     """The largest accepted cost: the threshold as a distance, or minus it as a similarity."""
     return threshold if metric != 2 else -max(threshold, _TINY)
 
 
-@njit(cache=True)
-def nearest(tree, p, metric, bound):
-    """(case index, cost) of the best case with cost <= ``bound``; (-1, inf) if there is none."""
+STACK_SIZE = 64  # node stack of a search: the depth of a median-split tree is log2(M / LEAF_SIZE)
+
+
+@njit(cache=True, inline="always")
+def nearest(tree, p, metric, bound, stack):
+    """(case index, cost) of the best case with cost <= ``bound``; (-1, inf) if there is none.
+
+    ``stack`` is scratch space of ``STACK_SIZE`` int64 (callers in hot loops reuse one).
+    """
     best_cost = bound
     best = tree.index.shape[0]  # above every case index: the first case at the bound wins
     best_r = -1
-    stack = np.empty(64, dtype=np.int64)
     top = 0
     stack[0] = 0
     while top >= 0:
@@ -194,15 +199,18 @@ def nearest(tree, p, metric, bound):
     return best, best_cost
 
 
-@njit(cache=True)
-def best_case(tree, problem, projections, metric, bound):
+@njit(cache=True, inline="always")
+def best_case(tree, problem, projections, metric, bound, point, stack):
     """Eq. 11: the best case over the projections of one problem (earliest projection on ties).
 
-    Returns (case index or -1, cost, projection index or -1).
+    Returns (case index or -1, cost, projection index or -1). ``point`` (d,) and ``stack``
+    (``STACK_SIZE``,) are scratch space.
     """
     best, best_cost, best_p = -1, np.inf, -1
     for k in range(projections.shape[0]):
-        case, cost = nearest(tree, problem[projections[k]], metric, bound)
+        for j in range(projections.shape[1]):
+            point[j] = problem[projections[k, j]]
+        case, cost = nearest(tree, point, metric, bound, stack)
         if case >= 0 and cost < best_cost:
             best, best_cost, best_p = case, cost, k
     return best, best_cost, best_p
@@ -211,5 +219,7 @@ def best_case(tree, problem, projections, metric, bound):
 @njit(cache=True)
 def query_many(tree, problems, projections, metric, threshold, case, cost, projection):
     bound = threshold_cost(metric, threshold)
+    point = np.empty(projections.shape[1])
+    stack = np.empty(STACK_SIZE, dtype=np.int64)
     for i in range(problems.shape[0]):
-        case[i], cost[i], projection[i] = best_case(tree, problems[i], projections, metric, bound)
+        case[i], cost[i], projection[i] = best_case(tree, problems[i], projections, metric, bound, point, stack)

@@ -74,7 +74,35 @@ def validate_actions(actions: object, num_trials: int, num_actions: int) -> np.n
     return arr
 
 
-def trial_streams(seed: int | None, num_trials: int) -> list[np.random.Generator]:
+class TrialStreams:
+    """One independent numpy Generator per trial, derived from ``seed``, made on first use.
+
+    Stream ``i`` is child ``i`` of ``SeedSequence(seed).spawn(num_trials)`` (same spawn key),
+    so creating only the streams a domain draws from (none for fixed starts) changes no number;
+    a 1000-car mapping batch no longer pays for 1000 generators it never uses.
+    """
+
+    def __init__(self, seed: int | None, num_trials: int):
+        self._root = np.random.SeedSequence(seed)
+        self._streams: dict[int, np.random.Generator] = {}
+        self.num_trials = num_trials
+
+    def __len__(self) -> int:
+        return self.num_trials
+
+    def __getitem__(self, i: int) -> np.random.Generator:
+        if not 0 <= i < self.num_trials:
+            raise IndexError(f"trial {i} out of range 0..{self.num_trials - 1}")
+        if i not in self._streams:
+            root = self._root
+            child = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i), pool_size=root.pool_size)
+            self._streams[i] = np.random.default_rng(child)
+        return self._streams[i]
+
+    def __iter__(self):
+        return (self[i] for i in range(self.num_trials))
+
+
+def trial_streams(seed: int | None, num_trials: int) -> TrialStreams:
     """One independent numpy Generator per trial, derived from ``seed``."""
-    children = np.random.SeedSequence(seed).spawn(num_trials)
-    return [np.random.default_rng(child) for child in children]
+    return TrialStreams(seed, num_trials)

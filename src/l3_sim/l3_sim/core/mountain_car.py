@@ -182,12 +182,14 @@ class MountainCar:
         """Current states, shape (N, 2 * axes), order (q, q_dot) per axis."""
         return self._state.copy()
 
-    def _draw_start(self, rng: np.random.Generator) -> np.ndarray:
-        """One start state (q, q_dot per axis) from a trial's stream."""
+    def _draw_start(self, streams, i: int) -> np.ndarray:
+        """One start state (q, q_dot per axis) of trial i (fixed starts draw nothing)."""
         s, out = self.settings, np.zeros(2 * self.num_axes)
         if s.start == "fixed":
             out[0::2] = s.start_position
-        elif s.start == "uniform":
+            return out
+        rng = streams[i]
+        if s.start == "uniform":
             out[0::2] = rng.uniform(s.position_min, s.position_max, self.num_axes)
             out[1::2] = rng.uniform(-s.velocity_max, s.velocity_max, self.num_axes)
         else:  # gym
@@ -196,7 +198,7 @@ class MountainCar:
 
     def _start(self, which: np.ndarray) -> None:
         for i in np.flatnonzero(which):
-            self._state[i] = self._draw_start(self._streams[i])
+            self._state[i] = self._draw_start(self._streams, i)
         self._steps[which] = 0
 
     def kernel(self, episodes: int) -> DomainKernel:
@@ -206,7 +208,7 @@ class MountainCar:
         ``reset`` followed by ``episodes`` episodes of ``step`` would draw them.
         """
         streams = trial_streams(self.seed, self.num_trials)
-        starts = np.array([[self._draw_start(rng) for _ in range(episodes)] for rng in streams])
+        starts = np.array([[self._draw_start(streams, i) for _ in range(episodes)] for i in range(self.num_trials)])
         return DomainKernel(KERNEL_ID, self._params, self.push, self.settings.max_steps, starts)
 
     def step(self, actions: np.ndarray) -> StepResult:
