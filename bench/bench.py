@@ -187,7 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     queries = case_queries(sizes, 500 if args.quick else 2000)
     log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
     t2 = table2(episodes)
-    g = {} if args.no_graph else graph(3, 400, 300 if args.quick else 1000)
+    g = {} if args.no_graph else graph(4, 1500, 300 if args.quick else 1000)
 
     sarsa = t2["learners"]["SARSA(λ)"]["steps_per_s"]
     l3 = t2["learners"]["L3-SARSA(λ)"]["steps_per_s"]

@@ -5,13 +5,15 @@ truncated copy reports the file and offset while the part before the damage stil
 from __future__ import annotations
 
 import json
+import threading
+import time
 
 import numpy as np
 import pytest
 import yaml
 
 pytestmark = pytest.mark.ros
-pytest.importorskip("rclpy")
+rclpy = pytest.importorskip("rclpy")
 
 TINY = {
     "base": "demo.yaml",
@@ -124,3 +126,36 @@ def test_truncated_bag_names_file_and_offset_and_the_rest_still_analyses(demo_ru
         list(iter_messages(garbage))
     with pytest.raises(FileNotFoundError, match="no bag at"):
         list(iter_messages(tmp_path / "missing"))
+
+
+def test_replay_republishes_every_topic_in_time_order(demo_run, ros_context):
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    from l3_bringup.analysis import replay
+    from l3_bringup.bags import episode_curves
+    from l3_msgs.msg import EpisodeStats
+
+    read = episode_curves([demo_run / "bag"])
+    stats_topic = next(t for t in read.counts if t.endswith("/agent/episode_stats"))
+    node = rclpy.create_node("replay_listener", context=ros_context)
+    got = []
+    qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+    node.create_subscription(EpisodeStats, "/replayed" + stats_topic, got.append, qos)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    spinning = threading.Thread(target=executor.spin, daemon=True)
+    spinning.start()
+    try:
+        count = replay([demo_run / "bag"], rate=1e6, namespace="/replayed", wait_s=2.0, context=ros_context)
+        assert count == sum(read.counts.values())
+        deadline = time.monotonic() + 10
+        while len(got) < read.counts[stats_topic] and time.monotonic() < deadline:
+            time.sleep(0.05)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+    assert len(got) == read.counts[stats_topic]
+    stamps = [(m.header.stamp.sec, m.header.stamp.nanosec) for m in got]
+    assert stamps == sorted(stamps)  # in time order
+    assert {m.algorithm for m in got} == {"source", "L3-SARSA(λ)"}

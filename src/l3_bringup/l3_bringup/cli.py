@@ -187,7 +187,7 @@ def cmd_analyze(args) -> int:
 def cmd_replay(args) -> int:
     from l3_bringup.analysis import replay
 
-    count = replay(args.bags, rate=args.rate, namespace=args.namespace)
+    count = replay(args.bags, rate=args.rate, namespace=args.namespace, wait_s=args.wait)
     print(f"published {count} messages")
     return 0
 
@@ -344,6 +344,7 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("bags", nargs="+", type=__import__("pathlib").Path)
     q.add_argument("--rate", type=float, default=1.0, help="speed factor (2 = twice as fast)")
     q.add_argument("--namespace", default="", help="prefix for the republished topics")
+    q.add_argument("--wait", type=float, default=1.0, help="seconds for subscribers to discover the topics")
     q.set_defaults(func=cmd_replay)
     q = sub.add_parser("casebase", help="call a running case-base node")
     q.add_argument("action", choices=("describe", "list", "query"))
