@@ -1,0 +1,35 @@
+"""Each reproduction command runs end to end on a tiny size and writes its folder."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from l3_bringup import reproduce
+
+TINY = {
+    "trials": 2,
+    "source": {"episodes": 10, "domain_options": {"max_steps": 400}},
+    "target": {"episodes": 6, "domain_options": {"max_steps": 300}},
+    "casebase": {"num_cases": 50},
+    "mapping": {"iterations": 20000},
+}
+
+
+@pytest.mark.parametrize("what", ["table2", "table4", "fig2", "fig5", "fig7"])
+def test_reproduction_command_writes_its_folder(what, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    run_dir = tmp_path / reproduce.COMMANDS[what]("mountain_car", overrides=TINY, workers=1)
+    out = capsys.readouterr().out
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert (run_dir / "bag" / "metadata.yaml").is_file() and (run_dir / "plots" / "learning_curves.png").is_file()
+    assert metrics["run"]["algorithms"] and "SARSA(λ)" in metrics
+    if what == "table4":
+        table = json.loads((run_dir / "table4.json").read_text())
+        assert set(table) == {"SARSA(λ)", "HA-SARSA(λ)", "L3-SARSA(λ)", "case acquisition", "mapping"}
+        assert all(row["wall_s"] > 0 for row in table.values()) and "paper s per trial" in out
+    if what == "fig7":
+        assert len(metrics["run"]["algorithms"]) == 5 and (run_dir / "plots" / "fig7.png").is_file()
+    if what == "fig2":
+        assert "Fig. 4:" in out and (run_dir / "plots" / "t_test.png").is_file()
