@@ -5,16 +5,9 @@ from __future__ import annotations
 import json
 
 import pytest
+from tiny import TINY
 
 from l3_bringup import reproduce
-
-TINY = {
-    "trials": 2,
-    "source": {"episodes": 10, "domain_options": {"max_steps": 400}},
-    "target": {"episodes": 6, "domain_options": {"max_steps": 300}},
-    "casebase": {"num_cases": 50},
-    "mapping": {"iterations": 20000},
-}
 
 
 @pytest.mark.parametrize("what", ["table2", "table4", "fig2", "fig5", "fig7"])

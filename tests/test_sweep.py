@@ -6,16 +6,9 @@ import json
 
 import pytest
 import yaml
+from tiny import TINY
 
 from l3_bringup.sweep import load_sweep, run_sweep
-
-TINY = {
-    "trials": 2,
-    "source": {"episodes": 10, "domain_options": {"max_steps": 400}},
-    "target": {"episodes": 5, "domain_options": {"max_steps": 300}},
-    "casebase": {"num_cases": 50},
-    "mapping": {"iterations": 20000},
-}
 
 
 def sweep_file(tmp_path, grid, name="s"):

@@ -116,45 +116,42 @@ def build_tree(problems: np.ndarray, scopes: np.ndarray) -> CaseTree:
 
 
 @njit(cache=True, inline="always")
-def _box_bound(tree, k, p, metric):
-    total = 0.0
-    for j in range(p.shape[0]):
-        gap = max(tree.lo[k, j] - p[j], p[j] - tree.hi[k, j], 0.0)
-        if metric == 0:
-            total += gap
-        elif metric == 1:
-            total += gap * gap
-        else:
-            if gap > tree.scope_max[j]:
-                return np.inf
-            scaled = gap / tree.scope_max[j]
-            total += scaled * scaled
+def _add(total, gap, scope, metric):
+    """Accumulate one attribute's term of a cost (module docstring); inf once out of scope."""
+    if metric == 0:
+        return total + gap
+    if metric == 1:
+        return total + gap * gap
+    if gap > scope:
+        return np.inf
+    scaled = gap / scope
+    return total + scaled * scaled
+
+
+@njit(cache=True, inline="always")
+def _finish(total, metric):
     if metric == 0:
         return total
     if metric == 1:
         return np.sqrt(total)
-    return -np.exp(-total)
+    return -np.exp(-total) if total < np.inf else np.inf
+
+
+@njit(cache=True, inline="always")
+def _box_bound(tree, k, p, metric):
+    """A lower bound of the cost of every case in node k (gaps to its box, largest scopes)."""
+    total = 0.0
+    for j in range(p.shape[0]):
+        total = _add(total, max(tree.lo[k, j] - p[j], p[j] - tree.hi[k, j], 0.0), tree.scope_max[j], metric)
+    return _finish(total, metric)
 
 
 @njit(cache=True, inline="always")
 def _case_cost(tree, r, p, metric):
     total = 0.0
     for j in range(p.shape[0]):
-        diff = tree.points[r, j] - p[j]
-        if metric == 0:
-            total += abs(diff)
-        elif metric == 1:
-            total += diff * diff
-        else:
-            if abs(diff) > tree.scopes[r, j]:
-                return np.inf
-            scaled = diff / tree.scopes[r, j]
-            total += scaled * scaled
-    if metric == 0:
-        return total
-    if metric == 1:
-        return np.sqrt(total)
-    return -np.exp(-total)
+        total = _add(total, abs(tree.points[r, j] - p[j]), tree.scopes[r, j], metric)
+    return _finish(total, metric)
 
 
 @njit(cache=True, inline="always")
