@@ -36,6 +36,7 @@ from l3_sim.core.mountain_car import KERNEL_ID as MOUNTAIN_CAR
 from l3_sim.core.mountain_car import mountain_car_step
 
 NO_HEURISTIC, STATE_RULES, CASES = 0, 1, 2
+COMPILED_PHYSICS = (MOUNTAIN_CAR,)  # DomainKernel.kind values _env_step can run
 EPISODES_PER_CALL = 25  # between progress reports and stop checks
 
 
@@ -128,31 +129,26 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     )
 
 
-@njit(cache=True, inline="always")
-def _fill_mask(i, state, hk, mask, ep):
-    if hk.type == STATE_RULES:
+@njit(cache=True)
+def _mask_for(i, state, hk, sched, srule, mask, ep):
+    """Trial i's favoured actions at ``state`` (none once its schedule switched H off).
+
+    Not inlined: the retrieval code would crowd the step loop (measured: 1.7x slower steps).
+    """
+    if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
+        mask[i, :] = False
+    elif hk.type == STATE_RULES:
         rule_mask_row(state, hk.rule_index, hk.rule_below, hk.rule_action, mask[i])
-    elif hk.type == CASES:
+    else:
         case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound, ep.point[i], ep.stack[i])
         action = hk.case_actions[case] if case >= 0 else -1
         case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])
-    else:
-        mask[i, :] = False
-
-
-@njit(cache=True, inline="always")
-def _mask_for(i, state, hk, sched, srule, mask, ep):
-    if hk.type != NO_HEURISTIC and heuristic_on(i, sched, srule):
-        _fill_mask(i, state, hk, mask, ep)
-    else:
-        mask[i, :] = False
 
 
 @njit(cache=True, inline="always")
 def _env_step(kind, state, push_row, params):
-    if kind == MOUNTAIN_CAR:
-        return mountain_car_step(state, push_row, params)
-    raise ValueError("no compiled physics for this domain kind")
+    """The compiled physics of ``kind`` (``run_batch`` rejects kinds without any)."""
+    return mountain_car_step(state, push_row, params)
 
 
 @njit(cache=True)
@@ -174,10 +170,11 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         ep.env_steps[i] += 1
         truncated = not terminated and ep.env_steps[i] >= max_steps
         ep.total[i] += reward
-        if terminated:
-            mask[i, :] = False
-        else:
-            _mask_for(i, state, hk, sched, srule, mask, ep)
+        if hk.type != NO_HEURISTIC:  # (without a heuristic the mask stays all False)
+            if terminated:
+                mask[i, :] = False
+            else:
+                _mask_for(i, state, hk, sched, srule, mask, ep)
         learn_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi, rule, coder, lr)
         if not (terminated or truncated):
             continue
@@ -216,6 +213,8 @@ def run_batch(
 ) -> LearningCurves:
     """``run_learning`` for a compiled domain: same arguments in array form, same curves."""
     n, episodes, d = kernel.starts.shape
+    if kernel.kind not in COMPILED_PHYSICS:
+        raise ValueError(f"no compiled physics for domain kind {kernel.kind}; known: {COMPILED_PHYSICS}")
     if n != agent.num_trials:
         raise ValueError(f"the domain has {n} trials, the agent {agent.num_trials}")
     ep = EpisodeArrays(

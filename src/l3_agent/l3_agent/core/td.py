@@ -71,81 +71,83 @@ class TDSettings:
         return _BOOTSTRAP_SARSA if self.algorithm in ("sarsa_lambda", "sarsa") else _BOOTSTRAP_MAX
 
 
-@njit(cache=True, inline="always")
-def _remove(i, loc, nz, val, inv, nnz):
-    """Drop the trace at list position ``loc`` (the last one moves into the hole)."""
-    inv[i, nz[i, loc]] = -1
-    nnz[i] -= 1
-    last = nnz[i]
-    if loc != last:
-        nz[i, loc] = nz[i, last]
-        val[i, loc] = val[i, last]
-        inv[i, nz[i, loc]] = loc
+# The trace helpers work on one trial's rows (1-D views) and keep the trace count in a local
+# that they return, so numba can hold it in a register.
 
 
 @njit(cache=True, inline="always")
-def _clear_all(i, nz, inv, nnz):
-    for loc in range(nnz[i]):
-        inv[i, nz[i, loc]] = -1
-    nnz[i] = 0
+def _drop(loc, count, nz, val, inv):
+    """Remove the trace at list position ``loc`` (the last one moves into the hole)."""
+    inv[nz[loc]] = -1
+    count -= 1
+    if loc != count:
+        moved = nz[count]
+        nz[loc] = moved
+        val[loc] = val[count]
+        inv[moved] = loc
+    return count
 
 
 @njit(cache=True, inline="always")
-def _set_trace(i, f, value, nz, val, inv, nnz, floor, max_traces):
-    loc = inv[i, f]
-    if loc >= 0:
-        val[i, loc] = value
-        return
-    while nnz[i] >= max_traces:  # full: raise the floor by 10 % and cull (Sutton)
-        floor[i] *= 1.1
-        k = nnz[i] - 1
+def _clear(count, nz, inv):
+    for loc in range(count):
+        inv[nz[loc]] = -1
+    return 0
+
+
+@njit(cache=True)
+def _cull(count, floor, max_traces, nz, val, inv):
+    """The list is full: raise the floor by 10 % and drop the traces below it, until one is
+    free (Sutton). Rare, so not inlined into the step."""
+    while count >= max_traces:
+        floor *= 1.1
+        k = count - 1
         while k >= 0:
-            if val[i, k] < floor[i]:
-                _remove(i, k, nz, val, inv, nnz)
+            if val[k] < floor:
+                count = _drop(k, count, nz, val, inv)
             k -= 1
-    loc = nnz[i]
-    nz[i, loc] = f
-    val[i, loc] = value
-    inv[i, f] = loc
-    nnz[i] += 1
+    return count, floor
 
 
 @njit(cache=True, inline="always")
-def _update_and_decay(i, step, rate, theta, nz, val, inv, nnz, floor):
+def _update_and_decay(step, rate, floor, count, theta, nz, val, inv):
     """theta += step e over the nonzero traces, then e <- rate e (dropping those < floor).
 
     Fusing the decay of the next step into this pass is exact: nothing reads the traces
     between this update and the next step's decay, and a new episode clears them anyway.
-    The survivors are compacted in place; the list's order never changes a result (each tile
-    appears once, culls remove by value).
+    The list is walked from its end so that a dropped trace's hole is filled by one already
+    done (O(1) per drop; compacting instead rewrites the index of every survivor, 3x slower).
+    The list's order never changes a result: each tile appears once, culls remove by value.
+    Returns the new count.
     """
-    th, tiles, values, where = theta[i], nz[i], val[i], inv[i]
-    cut = floor[i]
-    kept = 0
-    for loc in range(nnz[i]):
-        f = tiles[loc]
-        v = values[loc]
-        th[f] += step * v
-        v *= rate
-        if v < cut:
-            where[f] = -1
-            continue
-        if kept != loc:
-            tiles[kept] = f
-            where[f] = kept
-        values[kept] = v
-        kept += 1
-    nnz[i] = kept
+    loc = count - 1
+    while loc >= 0:
+        f = nz[loc]
+        e = val[loc]
+        theta[f] += step * e
+        e *= rate
+        if e < floor:
+            inv[f] = -1
+            count -= 1
+            if loc != count:
+                moved = nz[count]
+                nz[loc] = moved
+                val[loc] = val[count]
+                inv[moved] = loc
+        else:
+            val[loc] = e
+        loc -= 1
+    return count
 
 
 @njit(cache=True, inline="always")
-def _q_row(i, theta, feats, q):
-    th, fi = theta[i], feats[i]
-    for a in range(fi.shape[0]):
+def _q_of(theta, feats, q):
+    """Q(s, a) = sum of the active tiles' weights, for every action (one trial's rows)."""
+    for a in range(feats.shape[0]):
         total = 0.0
-        for j in range(fi.shape[1]):
-            total += th[fi[a, j]]
-        q[i, a] = total
+        for j in range(feats.shape[1]):
+            total += theta[feats[a, j]]
+        q[a] = total
 
 
 @njit(cache=True, inline="always")
@@ -225,56 +227,63 @@ class Learners(NamedTuple):
 @njit(cache=True, inline="always")
 def start_trial(i, state, mask, kind, eta, xi, epsilon, coder, lr):
     """Begin an episode of trial i at ``state``: clear traces, choose the first action."""
-    _clear_all(i, lr.nz, lr.inv, lr.nnz)
+    lr.nnz[i] = _clear(lr.nnz[i], lr.nz[i], lr.inv[i])
+    fe = lr.feats[i]
     active_tiles(
-        state,
-        coder.order,
-        coder.inv_widths,
-        coder.num_tilings,
-        coder.memory_size,
-        lr.feats.shape[1],
-        coder.table,
-        lr.feats[i],
+        state, coder.order, coder.inv_widths, coder.num_tilings, coder.memory_size, fe.shape[0], coder.table, fe
     )
-    _q_row(i, lr.theta, lr.feats, lr.q)
+    _q_of(lr.theta[i], fe, lr.q[i])
     lr.actions[i] = _choose(i, lr.q, mask, kind, eta, xi, epsilon, lr.rng, lr.overrides)
 
 
 @njit(cache=True, inline="always")
 def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr):
     """One transition of trial i (steps 1-4 of the module docstring); sets its next action."""
-    num_actions = lr.feats.shape[1]
-    n_til = coder.num_tilings
+    theta, fe, q, nz, val, inv = lr.theta[i], lr.feats[i], lr.q[i], lr.nz[i], lr.val[i], lr.inv[i]
+    count, floor = lr.nnz[i], lr.floor[i]
+    num_actions, n_til = fe.shape[0], coder.num_tilings
     a = lr.actions[i]
     # (the decay by gamma*lambda of this step was applied by the previous update)
     if rule.clear_others:
         for b in range(num_actions):
             if b != a:
                 for j in range(n_til):
-                    loc = lr.inv[i, lr.feats[i, b, j]]
+                    loc = inv[fe[b, j]]
                     if loc >= 0:
-                        _remove(i, loc, lr.nz, lr.val, lr.inv, lr.nnz)
-    for j in range(n_til):
-        _set_trace(i, lr.feats[i, a, j], 1.0, lr.nz, lr.val, lr.inv, lr.nnz, lr.floor, rule.max_traces)
-    delta = reward - lr.q[i, a]
-    active_tiles(
-        next_state, coder.order, coder.inv_widths, n_til, coder.memory_size, num_actions, coder.table, lr.feats[i]
-    )
-    _q_row(i, lr.theta, lr.feats, lr.q)
+                        inv[nz[loc]] = -1
+                        count -= 1
+                        if loc != count:
+                            moved = nz[count]
+                            nz[loc] = moved
+                            val[loc] = val[count]
+                            inv[moved] = loc
+    for j in range(n_til):  # replacing traces: e = 1 on the taken action's tiles
+        f = fe[a, j]
+        loc = inv[f]
+        if loc >= 0:
+            val[loc] = 1.0
+            continue
+        if count >= rule.max_traces:
+            count, floor = _cull(count, floor, rule.max_traces, nz, val, inv)
+        nz[count] = f
+        val[count] = 1.0
+        inv[f] = count
+        count += 1
+    delta = reward - q[a]
+    active_tiles(next_state, coder.order, coder.inv_widths, n_til, coder.memory_size, num_actions, coder.table, fe)
+    _q_of(theta, fe, q)
     greedy = True
     nxt = a
     if not terminated:
         nxt = _choose(i, lr.q, mask, kind, eta, xi, rule.epsilon, lr.rng, lr.overrides)
         qmax = _qmax(i, lr.q)
-        greedy = lr.q[i, nxt] == qmax
-        delta += rule.gamma * (lr.q[i, nxt] if rule.bootstrap == 0 else qmax)
-    _update_and_decay(
-        i, rule.alpha_per_tile * delta, rule.gamma * rule.lam, lr.theta, lr.nz, lr.val, lr.inv, lr.nnz, lr.floor
-    )
+        greedy = q[nxt] == qmax
+        delta += rule.gamma * (q[nxt] if rule.bootstrap == 0 else qmax)
+    count = _update_and_decay(rule.alpha_per_tile * delta, rule.gamma * rule.lam, floor, count, theta, nz, val, inv)
     if rule.watkins and not greedy:
-        _clear_all(i, lr.nz, lr.inv, lr.nnz)
-    _q_row(i, lr.theta, lr.feats, lr.q)
-    lr.actions[i] = nxt
+        count = _clear(count, nz, inv)
+    _q_of(theta, fe, q)
+    lr.nnz[i], lr.floor[i], lr.actions[i] = count, floor, nxt
 
 
 @njit(cache=True)
