@@ -76,6 +76,32 @@ def table2(episodes: int) -> dict:
     return out
 
 
+def side_by_side(episodes: int) -> dict:
+    """One trial of MC3D SARSA(λ) on one core: ``bench/cpp/sarsa_mc3d.cpp`` (g++ -O2) vs the engine."""
+    import shutil
+
+    from l3_bringup.engine import execute_batch
+    from l3_sim.core import make_domain
+
+    out: dict = {}
+    if shutil.which("g++"):
+        with tempfile.TemporaryDirectory() as tmp:
+            exe = Path(tmp) / "sarsa_mc3d"
+            subprocess.run(["g++", "-O2", "-o", str(exe), str(HERE / "cpp" / "sarsa_mc3d.cpp")], check=True)
+            steps, seconds = subprocess.run([str(exe), str(episodes)], capture_output=True, text=True,
+                                            check=True).stdout.split()  # fmt: skip
+            out["cpp_steps_per_s"] = int(steps) / float(seconds)
+    exp = Experiment(load_experiment("mountain_car"))
+    job = replace(exp.target_job("SARSA(λ)"), trials=1, episodes=episodes)
+    execute_batch(replace(job, episodes=2), make_domain(job.domain, 1, job.seed, **job.domain_options), threads=1)
+    t0 = time.perf_counter()
+    result = execute_batch(job, make_domain(job.domain, 1, job.seed, **job.domain_options), threads=1)
+    out["engine_steps_per_s"] = float(result.curves.steps.sum()) / (time.perf_counter() - t0)
+    log(f"one trial, one core: engine {out['engine_steps_per_s'] / 1e3:.0f} k steps/s, "
+        f"C++ {out.get('cpp_steps_per_s', float('nan')) / 1e3:.0f} k steps/s")  # fmt: skip
+    return out
+
+
 def case_queries(sizes: list[int], repeats: int) -> dict:
     rng = np.random.default_rng(0)
     out = {}
@@ -181,6 +207,8 @@ def main(argv: list[str] | None = None) -> int:
     episodes = 100 if args.quick else 1000
     sizes = [500, 10_000, 100_000] if args.quick else [500, 10_000, 100_000, 1_000_000]
 
+    log("side by side with C++, one trial on one core ...")
+    one_core = side_by_side(300)
     log("Hebbian mapping, 100k iterations ...")
     map_s = mapping_time()
     log("case queries ...")
@@ -209,7 +237,14 @@ def main(argv: list[str] | None = None) -> int:
         "case_query_p50_us": {m: q["p50_us"] for m, q in queries.items()},
         "case_query_p99_us": {m: q["p99_us"] for m, q in queries.items()},
         "mapping_100k_s": map_s,
+        "one_core": one_core,
         "ratios": {
+            "sarsa_30_trials_vs_cpp_one_core": sarsa / one_core["cpp_steps_per_s"]
+            if "cpp_steps_per_s" in one_core
+            else None,
+            "engine_vs_cpp_one_core": one_core["engine_steps_per_s"] / one_core["cpp_steps_per_s"]
+            if "cpp_steps_per_s" in one_core
+            else None,
             "sarsa_vs_authors_cpp_figure": sarsa / AUTHORS_CPP_STEPS_PER_S["sarsa"],
             "l3_vs_authors_cpp_figure": l3 / AUTHORS_CPP_STEPS_PER_S["l3"],
             "case_query_1e5_over_500": queries["100000"]["p50_us"] / queries["500"]["p50_us"],
@@ -241,6 +276,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'service query p50 us; empty call p50 us':<58} {g['service_query_p50_us']:>8.0f}; "
               f"{g['service_empty_p50_us']:.0f}")  # fmt: skip
     r = doc["ratios"]
+    if "cpp_steps_per_s" in one_core:
+        print(f"{'one trial on one core: engine / our C++ (g++ -O2) steps/s':<58} "
+              f"{one_core['engine_steps_per_s']:>8.0f} / {one_core['cpp_steps_per_s']:.0f} = "
+              f"{r['engine_vs_cpp_one_core']:.2f}; 30 trials on all cores / C++ one core = "
+              f"{r['sarsa_30_trials_vs_cpp_one_core']:.2f}")  # fmt: skip
     print(f"ratio to the authors' C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run here): "
           f"{r['sarsa_vs_authors_cpp_figure']:.2f}x, {r['l3_vs_authors_cpp_figure']:.2f}x")  # fmt: skip
     print(f"wrote {args.out}")
