@@ -130,19 +130,23 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
 
 
 @njit(cache=True)
-def _mask_for(i, state, hk, sched, srule, mask, ep):
-    """Trial i's favoured actions at ``state`` (none once its schedule switched H off).
+def _case_mask(i, state, hk, mask, ep):
+    """Eq. 12 at ``state`` from the retrieved case. Not inlined: the tree search would crowd the
+    step loop (measured: 1.7x slower steps for every learner)."""
+    case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound, ep.point[i], ep.stack[i])
+    action = hk.case_actions[case] if case >= 0 else -1
+    case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])
 
-    Not inlined: the retrieval code would crowd the step loop (measured: 1.7x slower steps).
-    """
+
+@njit(cache=True, inline="always")
+def _mask_for(i, state, hk, sched, srule, mask, ep):
+    """Trial i's favoured actions at ``state`` (none once its schedule switched H off)."""
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
         mask[i, :] = False
     elif hk.type == STATE_RULES:
         rule_mask_row(state, hk.rule_index, hk.rule_below, hk.rule_action, mask[i])
     else:
-        case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound, ep.point[i], ep.stack[i])
-        action = hk.case_actions[case] if case >= 0 else -1
-        case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])
+        _case_mask(i, state, hk, mask, ep)
 
 
 @njit(cache=True, inline="always")
