@@ -14,8 +14,11 @@ all: build
 .venv/.installed: requirements.txt tools/bootstrap.sh tools/fix_wheel_prefix.py
 	tools/bootstrap.sh
 
+# numba's on-disk cache (NUMBA_CACHE_DIR=.cache/numba) keys a function on its own file only:
+# code inlined from another module would stay stale, so any source change drops the cache.
 install/.built: .venv/.installed $(SOURCES)
 	$(ENV) && $(COLCON)
+	rm -rf .cache/numba
 	touch $@
 
 build: install/.built

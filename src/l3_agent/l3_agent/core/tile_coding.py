@@ -68,24 +68,37 @@ def _mod(x, m, inv_m):
 def active_tiles(state, order, inv_widths, num_tilings, memory_size, num_actions, table, out):
     """Fill ``out[a, j]`` with the memory index of tiling ``j``'s tile for action ``a``.
 
-    ``order[i]`` is the state variable tiled as dimension ``i``.
+    ``order[i]`` is the state variable tiled as dimension ``i``. Integer identities keep the
+    divisions out of the loops (same indices as the formula in the module docstring):
+    ``(q - b) mod n = r - b (+ n if r < b)`` with ``r = q mod n`` and ``b = j (1 + 2 i) mod n``
+    advanced by ``1 + 2 i`` per tiling; ``(p + t_a) mod M = (p mod M + t_a mod M) mod M``.
     """
     d = state.shape[0]
-    q = np.empty(d, dtype=np.int64)
-    inv_n, inv_m = 1.0 / num_tilings, 1.0 / memory_size
+    scratch = np.empty(3 * d + num_actions, dtype=np.int64)
+    q, r, b, t = scratch[:d], scratch[d : 2 * d], scratch[2 * d : 3 * d], scratch[3 * d :]
+    n = num_tilings
+    inv_n, inv_m = 1.0 / n, 1.0 / memory_size
     for i in range(d):
         k = order[i]
-        q[i] = np.int64(np.floor(state[k] * inv_widths[k] * num_tilings))
-    for j in range(num_tilings):
+        q[i] = np.int64(np.floor(state[k] * inv_widths[k] * n))
+        r[i] = _mod(q[i], n, inv_n)
+        b[i] = 0
+    for a in range(num_actions):
+        t[a] = _mod(table[(a + HASH_STRIDE * (d + 1)) & _HASH_MASK], memory_size, inv_m)
+    for j in range(n):
         partial = np.int64(0)
         for i in range(d):
-            base = np.int64(j * (1 + 2 * i))
-            coord = q[i] - _mod(q[i] - base, num_tilings, inv_n)
-            partial += table[(coord + HASH_STRIDE * i) & _HASH_MASK]  # & is floor mod for 2**k
-        partial += table[(j + HASH_STRIDE * d) & _HASH_MASK]
+            offset = r[i] - b[i]
+            if offset < 0:
+                offset += n
+            partial += table[(q[i] - offset + HASH_STRIDE * i) & _HASH_MASK]  # & is floor mod for 2**k
+            b[i] += 1 + 2 * i
+            while b[i] >= n:
+                b[i] -= n
+        partial = _mod(partial + table[(j + HASH_STRIDE * d) & _HASH_MASK], memory_size, inv_m)
         for a in range(num_actions):
-            total = partial + table[(a + HASH_STRIDE * (d + 1)) & _HASH_MASK]
-            out[a, j] = _mod(total, memory_size, inv_m)
+            index = partial + t[a]
+            out[a, j] = index - memory_size if index >= memory_size else index
 
 
 def features(spec: TileCoderSpec, states: np.ndarray) -> np.ndarray:
