@@ -7,6 +7,7 @@ through the lockstep runner. Results do not depend on the number of workers.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -32,11 +33,15 @@ def run_job(
     case_base: CaseBase | None = None,
     mapping: np.ndarray | None = None,
     *,
+    env=None,
     workers: int | None = None,
     on_episodes: Callable[[EpisodeBatch], None] | None = None,
 ) -> JobResult:
-    """One learning job in this process: the batch engine when the domain is compiled."""
-    env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
+    """One learning job in this process: the batch engine when the domain is compiled.
+
+    ``env``: the domain to learn on (default: a new ``job.domain``; the job resets it).
+    """
+    env = env or make_domain(job.domain, job.trials, job.seed, **job.domain_options)
     if supports(env):
         return execute_batch(job, env, case_base=case_base, mapping=mapping, on_episodes=on_episodes, threads=workers)
     retriever = case_retriever(case_base, job) if job.heuristic.type == "cases" and case_base is not None else None
@@ -48,7 +53,7 @@ def run_source(
 ) -> SourceOutput:
     env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
     with EpisodeProgress(f"source {job.domain}", job.trials * job.episodes, enabled=progress) as bar:
-        result = run_job(job, workers=workers, on_episodes=bar.update)
+        result = run_job(job, env=env, workers=workers, on_episodes=bar.update)
     case_bases = {}
     for build, states, values in result.case_samples:
         case_bases[build.construction] = build_case_base(
@@ -118,10 +123,16 @@ def run_targets(
     *,
     workers: int | None = None,
     progress: bool = True,
+    timings: dict[str, float] | None = None,
 ) -> dict[str, LearningCurves]:
-    """Each target job in turn, its trials in parallel."""
+    """Each target job in turn, its trials in parallel; wall seconds per label into ``timings``."""
     by_name = {cb.name: cb for cb in case_bases.values()}
-    return {
-        job.label: run_target(job, by_name.get(job.heuristic.case_base), mapping, progress=progress, workers=workers)
-        for job in jobs
-    }
+    curves = {}
+    for job in jobs:
+        t0 = time.perf_counter()
+        curves[job.label] = run_target(
+            job, by_name.get(job.heuristic.case_base), mapping, progress=progress, workers=workers
+        )
+        if timings is not None:
+            timings[f"target_learning_s/{job.label}"] = time.perf_counter() - t0
+    return curves

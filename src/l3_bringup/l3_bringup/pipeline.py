@@ -86,15 +86,10 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
     )
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    by_name = {cb.name: cb for cb in source.case_bases.values()}
-    curves = {}
-    for label in exp.labels:
-        job = exp.target_job(label)
-        t1 = time.perf_counter()
-        curves[label] = inprocess.run_target(
-            job, by_name.get(job.heuristic.case_base), mapping.target_to_source, progress=progress, workers=workers
-        )
-        timings[f"target_learning_s/{label}"] = time.perf_counter() - t1
+    jobs = [exp.target_job(label) for label in exp.labels]
+    curves = inprocess.run_targets(
+        jobs, source.case_bases, mapping.target_to_source, workers=workers, progress=progress, timings=timings
+    )
     timings["target_learning_s"] = time.perf_counter() - t0
     return RunOutputs(
         source.curves.returns,
