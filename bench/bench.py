@@ -32,7 +32,7 @@ import numpy as np
 
 from l3_bringup import inprocess
 from l3_bringup.experiment import Experiment, load_experiment
-from l3_bringup.pipeline import git_commit
+from l3_bringup.pipeline import git_commit, run_inprocess
 from l3_casebase.core import CaseBase, retrieve
 
 HERE = Path(__file__).resolve().parent
@@ -52,26 +52,14 @@ def log(msg: str) -> None:
 
 
 def table2(episodes: int) -> dict:
+    """The Table-2 experiment as ``l3 reproduce table2`` runs it, timed by its own stage timings."""
     exp = Experiment(load_experiment("mountain_car", {"target": {"episodes": episodes}}))
-    s = exp.settings
-    t_all = time.perf_counter()
     t0 = time.perf_counter()
-    source = inprocess.run_source(exp.source_job(exp.constructions()), s["source"]["domain"])
-    source_s = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    mapping = inprocess.run_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2,
-                                    s["source"].get("domain_options"), s["target"].get("domain_options"))  # fmt: skip
-    mapping_s = time.perf_counter() - t0
-    out = {"source_s": source_s, "mapping_s": mapping_s, "learners": {}}
-    for label in exp.labels:
-        job = exp.target_job(label)
-        cb = {c.name: c for c in source.case_bases.values()}.get(job.heuristic.case_base)
-        t0 = time.perf_counter()
-        curves = inprocess.run_target(job, cb, mapping.target_to_source)
-        dt = time.perf_counter() - t0
-        steps = int(curves.steps.sum())
-        out["learners"][label] = {"wall_s": dt, "agent_steps": steps, "steps_per_s": steps / dt}
-    out["wall_s"] = time.perf_counter() - t_all
+    outputs = run_inprocess(exp)
+    out = {"wall_s": time.perf_counter() - t0, "learners": {}, **outputs.timings}
+    for label, curves in outputs.inprocess_curves.items():
+        wall, steps = outputs.timings[f"target_learning_s/{label}"], int(curves.steps.sum())
+        out["learners"][label] = {"wall_s": wall, "agent_steps": steps, "steps_per_s": steps / wall}
     out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
 
