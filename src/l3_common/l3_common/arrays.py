@@ -31,7 +31,3 @@ def flat(values) -> array.array:
 def int32s(values) -> array.array:
     """An int32 message field, as ``flat``."""
     return array.array("i", np.ascontiguousarray(values, dtype=np.int32).tobytes())
-
-
-def int_list(values) -> list[int]:
-    return [int(v) for v in np.asarray(values).ravel()]

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import time
 
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -83,9 +82,3 @@ def graph_namespace(node_namespace: str) -> str:
     """
     parent = node_namespace.rstrip("/").rsplit("/", 1)[0]
     return parent or "/"
-
-
-def ensure_init(args=None, domain_id: int | None = None):
-    """rclpy.init once for processes that only make calls (CLI)."""
-    if not rclpy.ok():
-        rclpy.init(args=args, domain_id=domain_id)
