@@ -31,7 +31,7 @@ from pathlib import Path
 
 import yaml
 
-from l3_bringup.experiment import Experiment, config_path, deep_merge, load_experiment
+from l3_bringup.experiment import Experiment, config_path, load_experiment
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,6 @@ def load_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
         settings = copy.deepcopy(base)
         for key, value in values.items():
             _set_dotted(settings, key, value)
-        settings = deep_merge(settings, {})
         Experiment(settings).labels  # noqa: B018 - validates the algorithms section
         points.append(SweepPoint(k, values, settings))
     return str(spec.get("sweep", path.stem)), points
