@@ -74,8 +74,8 @@ class TDSettings:
 # The trace helpers work on one trial's rows (1-D views) and keep the trace count in a local
 # that they return, so numba can hold it in a register. ``_drop``'s swap-remove is written out
 # again in the two loops of every step (clearing other actions' traces, the decay pass): through
-# the inlined call a step costs 20 % more (engine 0.85 vs 1.04 M steps/s, measured), so only the
-# rare full-list cull calls it.
+# the inlined call those loops run markedly slower (see `make bench`'s mc3d_sarsa_steps_per_s when
+# trying it), so only the rare full-list cull calls it.
 
 
 @njit(cache=True, inline="always")
