@@ -132,7 +132,7 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
 @njit(cache=True)
 def _case_mask(i, state, hk, mask, ep):
     """Eq. 12 at ``state`` from the retrieved case. Not inlined: the tree search would crowd the
-    step loop (measured: 1.7x slower steps for every learner)."""
+    step loop and slow every learner's steps (`make bench`)."""
     case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound, ep.point[i], ep.stack[i])
     action = hk.case_actions[case] if case >= 0 else -1
     case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])

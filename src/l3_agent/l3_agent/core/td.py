@@ -119,7 +119,7 @@ def _update_and_decay(step, rate, floor, count, theta, nz, val, inv):
     Fusing the decay of the next step into this pass is exact: nothing reads the traces
     between this update and the next step's decay, and a new episode clears them anyway.
     The list is walked from its end so that a dropped trace's hole is filled by one already
-    done (O(1) per drop; compacting instead rewrites the index of every survivor, 3x slower).
+    done (O(1) per drop; compacting instead would rewrite the index of every survivor).
     The list's order never changes a result: each tile appears once, culls remove by value.
     Returns the new count.
     """
