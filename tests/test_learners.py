@@ -63,7 +63,7 @@ class Reference:
         for i in np.flatnonzero(active):
             e, a = self.e[i], self.actions[i]
             for b in range(self.spec.num_actions):
-                if b != a:
+                if b != a and s.clear_other_traces:
                     for f in self.feats[i, b]:
                         e.pop(int(f), None)
             for f in self.feats[i, a]:
@@ -130,6 +130,24 @@ def test_kernel_equals_reference_2d(algorithm, epsilon):
     settings = TDSettings(algorithm=algorithm, alpha=0.5, lam=0.9, epsilon=epsilon, max_traces=60)
     fast = drive(TDAgent(SPEC2, settings, 2, seed=4), "mountain_car_2d", 3, max_steps=400)
     slow = drive(Reference(SPEC2, settings, 2, seed=4), "mountain_car_2d", 3, max_steps=400)
+    np.testing.assert_array_equal(fast.theta, slow.theta)
+    assert np.abs(fast.theta).sum() > 0
+
+
+@pytest.mark.parametrize(
+    "traces",
+    [
+        dict(lam=1.0, max_traces=60),  # no decay: traces leave only through culls
+        dict(lam=1.0, gamma=1.0, max_traces=25, trace_floor=0.5),
+        dict(lam=0.5, gamma=0.8, trace_floor=0.2),  # short-lived traces
+        dict(lam=0.99, max_traces=2000),  # long-lived traces
+        dict(lam=0.9, clear_other_traces=False, max_traces=80),
+    ],
+)
+def test_trace_settings_equal_reference(traces):
+    settings = TDSettings(alpha=0.5, **traces)
+    fast = drive(TDAgent(SPEC2, settings, 2, seed=5), "mountain_car_2d", 3, max_steps=300)
+    slow = drive(Reference(SPEC2, settings, 2, seed=5), "mountain_car_2d", 3, max_steps=300)
     np.testing.assert_array_equal(fast.theta, slow.theta)
     assert np.abs(fast.theta).sum() > 0
 

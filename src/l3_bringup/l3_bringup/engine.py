@@ -129,10 +129,9 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _case_mask(i, state, hk, mask, ep):
-    """Eq. 12 at ``state`` from the retrieved case. Not inlined: the tree search would crowd the
-    step loop and slow every learner's steps (`make bench`)."""
+    """Eq. 12 at ``state`` from the retrieved case."""
     case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound, ep.point[i], ep.stack[i])
     action = hk.case_actions[case] if case >= 0 else -1
     case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])
@@ -205,6 +204,39 @@ def _run(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srul
     _run_trial(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask)
 
 
+_OWN_ROW_BYTES = 4096  # per-trial rows smaller than this get cache lines of their own
+
+
+def _own_row(a: np.ndarray, i: int) -> np.ndarray:
+    """Row i of ``a`` as a (1, ...) array: a view when the row is large, else a copy on cache lines
+    no other trial's row shares (threads writing neighbouring rows would make the line bounce
+    between cores on every step)."""
+    row = a[i : i + 1]
+    if row.nbytes >= _OWN_ROW_BYTES:
+        return row
+    line = 64
+    buffer = np.empty(row.nbytes + 2 * line, dtype=np.uint8)
+    start = -buffer.ctypes.data % line
+    out = buffer[start : start + row.nbytes].view(a.dtype).reshape(row.shape)
+    out[...] = row
+    return out
+
+
+def _own_rows(shared: tuple, i: int) -> tuple:
+    """Trial i's rows of ``shared`` (named tuples of arrays, or arrays), in the same shapes."""
+    return tuple(_own_row(t, i) if isinstance(t, np.ndarray) else type(t)(*(_own_row(a, i) for a in t))
+                 for t in shared)  # fmt: skip
+
+
+def _give_back(own: tuple, shared: tuple, i: int) -> None:
+    """Copy trial i's private rows back into the shared arrays (views need nothing)."""
+    for mine, theirs in zip(own, shared, strict=True):
+        pairs = [(mine, theirs)] if isinstance(theirs, np.ndarray) else zip(mine, theirs, strict=True)
+        for a, b in pairs:
+            if not np.shares_memory(a, b):
+                b[i : i + 1] = a
+
+
 def run_batch(
     kernel: DomainKernel,
     agent: TDAgent,
@@ -239,15 +271,22 @@ def run_batch(
     starts = np.ascontiguousarray(kernel.starts, dtype=np.float64)
     lr.overrides[:] = 0
     _begin(starts, ep, hk, sched, srule, agent.rule, agent.coder, lr, mask)
+    shared = (ep, sched, lr, mask)  # each thread steps a trial on its own rows of these
+    own = [_own_rows(shared, i) for i in range(n)]
     done = np.zeros(n, dtype=np.int64)
     # trials differ in length: the pool hands them out one at a time
     with ThreadPoolExecutor(max(1, min(threads or os.cpu_count() or 1, n))) as pool:
         for stop in range(EPISODES_PER_CALL, episodes + EPISODES_PER_CALL, EPISODES_PER_CALL):
             if should_stop is not None and should_stop():
                 break
-            args = (kernel.kind, kernel.params, push, kernel.max_steps, starts, stop, ep, hk, sched, srule,
-                    agent.rule, agent.coder, lr, mask)  # fmt: skip
-            list(pool.map(lambda i, args=args: _run(i, *args), range(n)))
+
+            def advance(i: int, stop: int = stop) -> None:
+                ep_i, sched_i, lr_i, mask_i = own[i]
+                _run(0, kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stop, ep_i, hk,
+                     sched_i, srule, agent.rule, agent.coder, lr_i, mask_i)  # fmt: skip
+                _give_back(own[i], shared, i)
+
+            list(pool.map(advance, range(n)))
             if on_episodes is not None:
                 rows = np.repeat(np.arange(n), ep.episode - done)
                 cols = np.concatenate([np.arange(a, b) for a, b in zip(done, ep.episode, strict=True)])

@@ -40,7 +40,7 @@ class HeuristicSource(Protocol):
     def mask(self, states: np.ndarray) -> np.ndarray: ...
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def case_mask_row(found, source_action, projection, target_to_source, action_projection, out):
     """Eq. 12 for one state: favour the first target action mapped to the case's action.
 
@@ -58,7 +58,7 @@ def case_mask_row(found, source_action, projection, target_to_source, action_pro
         return
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def rule_mask_row(state, state_index, below, action, out):
     """Eq. 13 for one state: ``out[action[k]]`` when ``state[state_index[k]] < below[k]``."""
     out[:] = False

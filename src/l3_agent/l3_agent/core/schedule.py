@@ -55,7 +55,7 @@ class ScheduleArrays(NamedTuple):
     episodes: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def heuristic_on(i, st, rule):
     """Whether trial i still uses its heuristic (cutoff and kill switch not reached)."""
     if rule.cutoff >= 0 and st.episodes[i] >= rule.cutoff:
@@ -63,7 +63,7 @@ def heuristic_on(i, st, rule):
     return not (rule.kill >= 0 and st.bad_episodes[i] >= rule.kill)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def end_episode(i, episode_return, st, rule):
     """Decay xi and eta of trial i, count a bad episode, advance its episode count."""
     st.xi[i] *= rule.xi_decay

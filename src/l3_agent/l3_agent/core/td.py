@@ -30,7 +30,7 @@ import numpy as np
 from numba import njit
 
 from l3_agent.core.rng import next_uniform, seed_streams
-from l3_agent.core.tile_coding import TileCoderSpec, active_tiles
+from l3_agent.core.tile_coding import TileCoderSpec, active_tiles, make_coder
 
 ALGORITHMS = ("sarsa_lambda", "sarsa", "q_learning", "q_lambda")
 HEURISTIC_KINDS = ("advantage", "constant")
@@ -112,7 +112,7 @@ def _cull(count, floor, max_traces, nz, val, inv):
     return count, floor
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _update_and_decay(step, rate, floor, count, theta, nz, val, inv):
     """theta += step e over the nonzero traces, then e <- rate e (dropping those < floor).
 
@@ -121,7 +121,8 @@ def _update_and_decay(step, rate, floor, count, theta, nz, val, inv):
     The list is walked from its end so that a dropped trace's hole is filled by one already
     done (O(1) per drop; compacting instead would rewrite the index of every survivor).
     The list's order never changes a result: each tile appears once, culls remove by value.
-    Returns the new count.
+    Returns the new count. Left to LLVM to inline: numba's own inlining put this loop's
+    count and bases on the stack, reloaded every iteration.
     """
     loc = count - 1
     while loc >= 0:
@@ -188,16 +189,6 @@ def _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides):
     return best
 
 
-class Coder(NamedTuple):
-    """The tile coder as the kernels read it (see ``tile_coding.active_tiles``)."""
-
-    order: np.ndarray
-    inv_widths: np.ndarray
-    table: np.ndarray
-    num_tilings: int
-    memory_size: int
-
-
 class Rule(NamedTuple):
     """The update rule's constants (``TDSettings`` resolved for the kernels)."""
 
@@ -232,9 +223,7 @@ def start_trial(i, state, mask, kind, eta, xi, epsilon, coder, lr):
     """Begin an episode of trial i at ``state``: clear traces, choose the first action."""
     lr.nnz[i] = _clear(lr.nnz[i], lr.nz[i], lr.inv[i])
     fe = lr.feats[i]
-    active_tiles(
-        state, coder.order, coder.inv_widths, coder.num_tilings, coder.memory_size, fe.shape[0], coder.table, fe
-    )
+    active_tiles(state, coder, fe)
     _q_of(lr.theta[i], fe, lr.q[i])
     lr.actions[i] = _choose(i, lr.q, mask, kind, eta, xi, epsilon, lr.rng, lr.overrides)
 
@@ -273,7 +262,7 @@ def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, co
         inv[f] = count
         count += 1
     delta = reward - q[a]
-    active_tiles(next_state, coder.order, coder.inv_widths, n_til, coder.memory_size, num_actions, coder.table, fe)
+    active_tiles(next_state, coder, fe)
     _q_of(theta, fe, q)
     greedy = True
     nxt = a
@@ -304,15 +293,11 @@ def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, 
 
 
 @njit(cache=True)
-def _q_many(states, order, inv_w, n_til, mem, num_actions, table, weights, out):
-    feats = np.empty((num_actions, n_til), dtype=np.int64)
+def _q_many(states, coder, num_actions, weights, out):
+    feats = np.empty((num_actions, coder.num_tilings), dtype=np.int64)
     for k in range(states.shape[0]):
-        active_tiles(states[k], order, inv_w, n_til, mem, num_actions, table, feats)
-        for a in range(num_actions):
-            total = 0.0
-            for j in range(n_til):
-                total += weights[feats[a, j]]
-            out[k, a] = total
+        active_tiles(states[k], coder, feats)
+        _q_of(weights, feats, out[k])
 
 
 class TDAgent:
@@ -323,7 +308,7 @@ class TDAgent:
             raise ValueError("num_trials must be >= 1")
         self.spec, self.settings, self.num_trials = spec, settings, num_trials
         n, m, a, t = num_trials, spec.memory_size, spec.num_actions, spec.num_tilings
-        self.coder = Coder(spec.order, spec.inverse_widths(), spec.hash_table(), t, m)
+        self.coder = make_coder(spec)
         self.rule = Rule(
             float(settings.epsilon),
             settings.alpha / t,
@@ -428,16 +413,5 @@ class TDAgent:
         if not 0 <= trial < self.num_trials:
             raise ValueError(f"trial {trial} out of range 0..{self.num_trials - 1}")
         out = np.empty((len(states), self.spec.num_actions))
-        c = self.coder
-        _q_many(
-            np.ascontiguousarray(states),
-            c.order,
-            c.inv_widths,
-            c.num_tilings,
-            c.memory_size,
-            self.spec.num_actions,
-            c.table,
-            self.theta[trial],
-            out,
-        )
+        _q_many(np.ascontiguousarray(states), self.coder, self.spec.num_actions, self.theta[trial], out)
         return out

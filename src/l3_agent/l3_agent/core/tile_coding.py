@@ -12,6 +12,7 @@ Q(s, a) is the sum of the ``n`` weights of the active tiles (binary features, li
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
@@ -39,6 +40,8 @@ class TileCoderSpec:
             raise ValueError("tile widths must be positive")
         if self.input_order is not None and sorted(self.input_order) != list(range(len(self.tile_widths))):
             raise ValueError(f"input_order must permute 0..{len(self.tile_widths) - 1}")
+        if self.memory_size * (len(self.tile_widths) + 1) >= 2**32:
+            raise ValueError(f"memory_size must stay below 2**32 / {len(self.tile_widths) + 1} (uint32 tile sums)")
 
     @property
     def order(self) -> np.ndarray:
@@ -49,8 +52,36 @@ class TileCoderSpec:
         rng = np.random.default_rng(self.hash_seed)
         return rng.integers(0, 2**32, HASH_TABLE_SIZE, dtype=np.int64)
 
-    def inverse_widths(self) -> np.ndarray:
-        return 1.0 / np.asarray(self.tile_widths, dtype=np.float64)
+
+class Coder(NamedTuple):
+    """A ``TileCoderSpec`` as the kernels read it: every hash term that does not depend on the
+    state is looked up once here (``TileCoderSpec.coder``)."""
+
+    order: np.ndarray  # (d,) state variable tiled as dimension i
+    scales: np.ndarray  # (d,) num_tilings / tile width, by state variable
+    offsets: np.ndarray  # (num_tilings, d) j (1 + 2 i) mod num_tilings
+    table_mod: np.ndarray  # (2048,) R mod memory_size
+    tiling_terms: np.ndarray  # (num_tilings,) R[(j + 449 d) mod 2048] mod memory_size
+    action_terms: np.ndarray  # (num_actions,) R[(a + 449 (d + 1)) mod 2048] mod memory_size
+    num_tilings: int
+    memory_size: int
+
+
+def make_coder(spec: TileCoderSpec) -> Coder:
+    """Precompute the state-independent parts of the module docstring's hash."""
+    n, d, m = spec.num_tilings, len(spec.tile_widths), spec.memory_size
+    table = spec.hash_table()
+    offsets = (np.arange(n)[:, None] * (1 + 2 * np.arange(d))[None, :]) % n
+    return Coder(
+        order=spec.order,
+        scales=n / np.asarray(spec.tile_widths, dtype=np.float64),
+        offsets=offsets.astype(np.int64),
+        table_mod=table % m,
+        tiling_terms=table[(np.arange(n) + HASH_STRIDE * d) % HASH_TABLE_SIZE] % m,
+        action_terms=table[(np.arange(spec.num_actions) + HASH_STRIDE * (d + 1)) % HASH_TABLE_SIZE] % m,
+        num_tilings=n,
+        memory_size=m,
+    )
 
 
 @njit(cache=True, inline="always")
@@ -65,47 +96,42 @@ def _mod(x, m, inv_m):
 
 
 @njit(cache=True, inline="always")
-def active_tiles(state, order, inv_widths, num_tilings, memory_size, num_actions, table, out):
+def active_tiles(state, coder, out):
     """Fill ``out[a, j]`` with the memory index of tiling ``j``'s tile for action ``a``.
 
-    ``order[i]`` is the state variable tiled as dimension ``i``. Integer identities keep the
-    divisions out of the loops (same indices as the formula in the module docstring):
-    ``(q - b) mod n = r - b (+ n if r < b)`` with ``r = q mod n`` and ``b = j (1 + 2 i) mod n``
-    advanced by ``1 + 2 i`` per tiling; ``(p + t_a) mod M = (p mod M + t_a mod M) mod M``.
+    Same indices as the module docstring's formula, rearranged so the loops hold no division and
+    no allocation: ``q - (q - b) mod n = q - (r - b (+ n if r < b))`` with ``r = q mod n``, and the
+    sum of the hash terms is taken modulo ``M`` term by term (each term is stored mod ``M``; the
+    running sum stays below ``(d + 1) M``, inside uint32 for any memory below 2**32 / (d + 1)).
     """
-    d = state.shape[0]
-    scratch = np.empty(3 * d + num_actions, dtype=np.int64)
-    q, r, b, t = scratch[:d], scratch[d : 2 * d], scratch[2 * d : 3 * d], scratch[3 * d :]
-    n = num_tilings
-    inv_n, inv_m = 1.0 / n, 1.0 / memory_size
-    for i in range(d):
-        k = order[i]
-        q[i] = np.int64(np.floor(state[k] * inv_widths[k] * n))
-        r[i] = _mod(q[i], n, inv_n)
-        b[i] = 0
-    for a in range(num_actions):
-        t[a] = _mod(table[(a + HASH_STRIDE * (d + 1)) & _HASH_MASK], memory_size, inv_m)
+    n, m = coder.num_tilings, coder.memory_size
+    inv_n, inv_m = 1.0 / n, 1.0 / m
+    num_actions = out.shape[0]
+    terms = out[0]  # row 0 accumulates each tiling's sum; it is rewritten last
     for j in range(n):
-        partial = np.int64(0)
-        for i in range(d):
-            offset = r[i] - b[i]
+        terms[j] = coder.tiling_terms[j]
+    for i in range(state.shape[0]):
+        k = coder.order[i]
+        q = np.int64(np.floor(state[k] * coder.scales[k]))
+        r = _mod(q, n, inv_n)
+        base = q + HASH_STRIDE * i
+        for j in range(n):
+            offset = r - coder.offsets[j, i]
             if offset < 0:
                 offset += n
-            partial += table[(q[i] - offset + HASH_STRIDE * i) & _HASH_MASK]  # & is floor mod for 2**k
-            b[i] += 1 + 2 * i
-            while b[i] >= n:
-                b[i] -= n
-        partial = _mod(partial + table[(j + HASH_STRIDE * d) & _HASH_MASK], memory_size, inv_m)
-        for a in range(num_actions):
-            index = partial + t[a]
-            out[a, j] = index - memory_size if index >= memory_size else index
+            terms[j] += coder.table_mod[(base - offset) & _HASH_MASK]  # & is floor mod for 2**k
+    for j in range(n):
+        partial = _mod(np.int64(terms[j]), m, inv_m)
+        for a in range(num_actions - 1, -1, -1):
+            index = partial + coder.action_terms[a]
+            out[a, j] = index - m if index >= m else index
 
 
 def features(spec: TileCoderSpec, states: np.ndarray) -> np.ndarray:
     """Active tiles for each state and action: shape (len(states), num_actions, num_tilings)."""
     states = np.atleast_2d(np.asarray(states, dtype=np.float64))
     out = np.empty((len(states), spec.num_actions, spec.num_tilings), dtype=np.int64)
-    table, inv, order = spec.hash_table(), spec.inverse_widths(), spec.order
+    coder = make_coder(spec)
     for k, s in enumerate(states):
-        active_tiles(s, order, inv, spec.num_tilings, spec.memory_size, spec.num_actions, table, out[k])
+        active_tiles(s, coder, out[k])
     return out
