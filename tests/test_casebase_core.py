@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from l3_casebase.core import CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
+from l3_casebase.core.index import GRID_MAX_CASES, METRICS, NO_GRID, query_many
 
 NAMES = dict(source_domain="mountain_car_2d", state_names=("x", "x_dot"), action_names=("left", "neutral", "right"))
 
@@ -103,6 +104,51 @@ def test_tree_search_equals_brute_force_with_ties_and_per_case_scopes(similarity
     assert got.case_index.tolist() == [i for i, _, _ in expected]
     assert got.projection_index.tolist() == [k for _, k, _ in expected]
     assert 0 < got.found.sum() < len(problems)
+
+
+@pytest.mark.parametrize("similarity", ["manhattan", "euclidean", "gaussian"])
+def test_grid_search_equals_tree_and_brute_force(similarity):
+    """A small case base (grid-indexed) with exact ties, duplicates and per-case scopes; problems
+    on cell borders, at the cases themselves and outside the grid."""
+    rng = np.random.default_rng(11)
+    lattice = rng.integers(0, 12, (400, 2)) * np.array([0.1, 0.01])
+    scopes = rng.choice([0.05, 0.1, 0.3], size=(400, 1)) * np.array([1.0, 0.1])
+    cb = CaseBase(
+        "g", "mountain_car_2d", ("x", "x_dot"), ("l", "n", "r"), lattice, np.arange(400) % 3, np.zeros(400), scopes
+    )
+    grid = cb.grid(similarity)
+    assert grid.metric == METRICS[similarity]
+    assert len(grid.members) < 0.1 * len(cb) * (len(grid.first) - 1)  # lists hold a few cases, not all
+    borders = grid.lo + rng.integers(0, grid.cells, (100, 2)) * grid.side
+    problems = np.vstack(
+        [
+            np.hstack([borders, borders[::-1]]),
+            np.hstack([lattice[:100], lattice[100:200]]),
+            rng.uniform(-0.5, 1.6, (100, 4)) * np.array([1.0, 0.1] * 2),  # partly outside the grid
+        ]
+    )
+    projections = np.array([[0, 1], [2, 3]])
+    threshold = {"manhattan": 0.1, "euclidean": 0.08, "gaussian": 0.97}[similarity]
+    got = retrieve(cb, problems, similarity=similarity, threshold=threshold, projections=projections)
+    case, cost, proj = (
+        np.empty(len(problems), dtype=np.int64),
+        np.empty(len(problems)),
+        np.empty(len(problems), dtype=np.int64),
+    )
+    query_many(cb.tree(), NO_GRID, problems, projections, METRICS[similarity],
+               threshold, case, cost, proj)  # fmt: skip
+    expected = brute_force(cb, problems, projections, similarity, threshold)
+    assert got.case_index.tolist() == case.tolist() == [i for i, _, _ in expected]
+    assert got.projection_index.tolist() == proj.tolist() == [k for _, k, _ in expected]
+    assert 0 < got.found.sum() < len(problems)
+
+
+def test_large_case_bases_use_the_tree_alone():
+    rng = np.random.default_rng(3)
+    m = GRID_MAX_CASES + 1
+    cb = CaseBase("big", "mountain_car_2d", ("x", "x_dot"), ("l", "n", "r"), rng.uniform(size=(m, 2)),
+                  np.zeros(m, dtype=np.int64), np.zeros(m))  # fmt: skip
+    assert cb.grid("manhattan").metric == -1
 
 
 def test_eq11_picks_the_nearer_axis():

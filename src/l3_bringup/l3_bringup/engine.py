@@ -27,9 +27,9 @@ from l3_agent.core.heuristics import CaseHeuristic, StateRuleHeuristic, case_mas
 from l3_agent.core.job import JobResult, LearningJob, case_samples, make_heuristic
 from l3_agent.core.runner import EpisodeBatch, LearningCurves
 from l3_agent.core.schedule import ScheduleState, end_episode, heuristic_on
-from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, learn_trial, start_trial
+from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, learn_trial, start_trial, trial_rows
 from l3_casebase.core import CaseBase
-from l3_casebase.core.index import METRICS, STACK_SIZE, best_case, build_tree, threshold_cost
+from l3_casebase.core.index import METRICS, NO_GRID, STACK_SIZE, best_case, build_tree, threshold_cost
 from l3_casebase.core.retrieval import check_query, retrieve
 from l3_sim.core.domain import DomainKernel
 from l3_sim.core.mountain_car import KERNEL_ID as MOUNTAIN_CAR
@@ -49,6 +49,7 @@ class HeuristicKernel(NamedTuple):
     rule_below: np.ndarray
     rule_action: np.ndarray
     tree: object  # l3_casebase.core.index.CaseTree
+    grid: object  # l3_casebase.core.index.CaseGrid
     case_actions: np.ndarray  # source action of each case
     projections: np.ndarray  # (P, d) Eq. 11 read-outs
     metric: int
@@ -95,6 +96,7 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
         rule_below=_EMPTY_F,
         rule_action=_EMPTY_I,
         tree=dummy,
+        grid=NO_GRID,
         case_actions=_EMPTY_I,
         projections=np.zeros((1, 1), dtype=np.int64),
         metric=0,
@@ -119,6 +121,7 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
             **base,
             "type": CASES,
             "tree": case_base.tree(),
+            "grid": case_base.grid(spec.similarity),
             "case_actions": case_base.actions,
             "projections": projections,
             "metric": metric,
@@ -130,55 +133,64 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
 
 
 @njit(cache=True, inline="always")
-def _case_mask(i, state, hk, mask, ep):
+def _case_mask(state, hk, mask_row, point, stack):
     """Eq. 12 at ``state`` from the retrieved case."""
-    case, _, projection = best_case(hk.tree, state, hk.projections, hk.metric, hk.bound, ep.point[i], ep.stack[i])
+    case, _, projection = best_case(hk.tree, hk.grid, state, hk.projections, hk.metric, hk.bound, point, stack)
     action = hk.case_actions[case] if case >= 0 else -1
-    case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask[i])
+    case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask_row)
 
 
 @njit(cache=True, inline="always")
-def _mask_for(i, state, hk, sched, srule, mask, ep):
-    """Trial i's favoured actions at ``state`` (none once its schedule switched H off)."""
+def _mask_for(i, state, hk, sched, srule, mask_row, point, stack):
+    """Trial i's favoured actions at ``state`` (none once its schedule switched H off) into its
+    row of the mask; ``point`` and ``stack`` are its retrieval scratch rows."""
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
-        mask[i, :] = False
+        mask_row.fill(False)
     elif hk.type == STATE_RULES:
-        rule_mask_row(state, hk.rule_index, hk.rule_below, hk.rule_action, mask[i])
+        rule_mask_row(state, hk.rule_index, hk.rule_below, hk.rule_action, mask_row)
     else:
-        _case_mask(i, state, hk, mask, ep)
+        _case_mask(state, hk, mask_row, point, stack)
 
 
 @njit(cache=True, inline="always")
-def _env_step(kind, state, push_row, params):
+def _env_step(kind, state, push, action, params):
     """The compiled physics of ``kind`` (``run_batch`` rejects kinds without any)."""
-    return mountain_car_step(state, push_row, params)
+    return mountain_car_step(state, push, action, params)
 
 
 @njit(cache=True)
 def _begin(starts, ep, hk, sched, srule, rule, coder, lr, mask):
     for i in range(ep.state.shape[0]):
         ep.state[i, :] = starts[i, 0]
-        _mask_for(i, ep.state[i], hk, sched, srule, mask, ep)
-        start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr)
+        _mask_for(i, ep.state[i], hk, sched, srule, mask[i], ep.point[i], ep.stack[i])
+        start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr, trial_rows(lr, i))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
-    """Advance trial i until it has finished ``stop`` episodes (or all of its own)."""
+    """Advance trial i until it has finished ``stop`` episodes (or all of its own).
+
+    Compiled without numba's reference counting (``_nrt=False``; nothing here allocates): in a
+    loop with this many branches numba cannot prune the counts it adds around every array
+    passed to an inlined helper, and those atomic updates were a large share of each step
+    (numba issue #2350 shows the same effect and the same remedy). Every row view is taken
+    before the loop as well (see ``td.TrialRows``). Slices are filled element by element,
+    which needs no runtime."""
     episodes = starts.shape[1]
     last = min(stop, episodes)
-    state = ep.state[i]
+    state, mask_row, point, stack = ep.state[i], mask[i], ep.point[i], ep.stack[i]
+    rows = trial_rows(lr, i)
     while ep.episode[i] < last:
-        reward, terminated = _env_step(kind, state, push[lr.actions[i]], params)
+        reward, terminated = _env_step(kind, state, push, lr.actions[i], params)
         ep.env_steps[i] += 1
         truncated = not terminated and ep.env_steps[i] >= max_steps
         ep.total[i] += reward
         if hk.type != NO_HEURISTIC:  # (without a heuristic the mask stays all False)
             if terminated:
-                mask[i, :] = False
+                mask_row.fill(False)
             else:
-                _mask_for(i, state, hk, sched, srule, mask, ep)
-        learn_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi, rule, coder, lr)
+                _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
+        learn_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi, rule, coder, lr, rows)
         if not (terminated or truncated):
             continue
         e = ep.episode[i]
@@ -193,12 +205,13 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         ep.env_steps[i] = 0
         lr.overrides[i] = 0
         if ep.episode[i] < episodes:
-            state[:] = starts[i, ep.episode[i]]
-            _mask_for(i, state, hk, sched, srule, mask, ep)
-            start_trial(i, state, mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr)
+            for k in range(state.shape[0]):
+                state[k] = starts[i, ep.episode[i], k]
+            _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
+            start_trial(i, state, mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr, rows)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _run(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
     """``_run_trial`` without the GIL, so one Python thread per core runs trials side by side."""
     _run_trial(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask)

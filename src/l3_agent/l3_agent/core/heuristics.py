@@ -46,7 +46,7 @@ def case_mask_row(found, source_action, projection, target_to_source, action_pro
 
     With ``action_projection`` (non-empty) the action must also act on the matched projection.
     """
-    out[:] = False
+    out.fill(False)
     if not found:
         return
     for a in range(target_to_source.shape[0]):
@@ -61,7 +61,7 @@ def case_mask_row(found, source_action, projection, target_to_source, action_pro
 @njit(cache=True, inline="always")
 def rule_mask_row(state, state_index, below, action, out):
     """Eq. 13 for one state: ``out[action[k]]`` when ``state[state_index[k]] < below[k]``."""
-    out[:] = False
+    out.fill(False)
     for k in range(state_index.shape[0]):
         if state[state_index[k]] < below[k]:
             out[action[k]] = True

@@ -218,20 +218,39 @@ class Learners(NamedTuple):
     overrides: np.ndarray  # (N,) decisions the heuristic overrode this episode
 
 
+class TrialRows(NamedTuple):
+    """Trial i's rows of the ``Learners`` arrays. Callers stepping one trial many times take
+    them once (``trial_rows``) before their loop: a row view taken inside a loop with branches
+    costs two atomic reference-count updates per step, which numba does not prune there."""
+
+    theta: np.ndarray
+    feats: np.ndarray
+    q: np.ndarray
+    nz: np.ndarray
+    val: np.ndarray
+    inv: np.ndarray
+
+
 @njit(cache=True, inline="always")
-def start_trial(i, state, mask, kind, eta, xi, epsilon, coder, lr):
-    """Begin an episode of trial i at ``state``: clear traces, choose the first action."""
-    lr.nnz[i] = _clear(lr.nnz[i], lr.nz[i], lr.inv[i])
-    fe = lr.feats[i]
-    active_tiles(state, coder, fe)
-    _q_of(lr.theta[i], fe, lr.q[i])
+def trial_rows(lr, i):
+    return TrialRows(lr.theta[i], lr.feats[i], lr.q[i], lr.nz[i], lr.val[i], lr.inv[i])
+
+
+@njit(cache=True, inline="always")
+def start_trial(i, state, mask, kind, eta, xi, epsilon, coder, lr, rows):
+    """Begin an episode of trial i (``rows = trial_rows(lr, i)``) at ``state``: clear traces,
+    choose the first action."""
+    lr.nnz[i] = _clear(lr.nnz[i], rows.nz, rows.inv)
+    active_tiles(state, coder, rows.feats)
+    _q_of(rows.theta, rows.feats, rows.q)
     lr.actions[i] = _choose(i, lr.q, mask, kind, eta, xi, epsilon, lr.rng, lr.overrides)
 
 
 @njit(cache=True, inline="always")
-def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr):
-    """One transition of trial i (steps 1-4 of the module docstring); sets its next action."""
-    theta, fe, q, nz, val, inv = lr.theta[i], lr.feats[i], lr.q[i], lr.nz[i], lr.val[i], lr.inv[i]
+def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows):
+    """One transition of trial i (steps 1-4 of the module docstring; ``rows = trial_rows(lr, i)``);
+    sets its next action."""
+    theta, fe, q, nz, val, inv = rows
     count, floor = lr.nnz[i], lr.floor[i]
     num_actions, n_til = fe.shape[0], coder.num_tilings
     a = lr.actions[i]
@@ -278,18 +297,23 @@ def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, co
     lr.nnz[i], lr.floor[i], lr.actions[i] = count, floor, nxt
 
 
-@njit(cache=True)
+# The lockstep kernels run without reference counting like the engine's trial loop
+# (l3_bringup.engine._run_trial explains why); they allocate nothing.
+
+
+@njit(cache=True, _nrt=False)
 def _start_kernel(which, states, mask, kind, eta, xi, epsilon, coder, lr):
     for i in range(which.shape[0]):
         if which[i]:
-            start_trial(i, states[i], mask, kind, eta, xi, epsilon, coder, lr)
+            start_trial(i, states[i], mask, kind, eta, xi, epsilon, coder, lr, trial_rows(lr, i))
 
 
-@njit(cache=True)
+@njit(cache=True, _nrt=False)
 def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, rule, coder, lr):
     for i in range(active.shape[0]):
         if active[i]:
-            learn_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, rule, coder, lr)
+            learn_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, rule, coder, lr,
+                        trial_rows(lr, i))  # fmt: skip
 
 
 @njit(cache=True)

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from l3_casebase.core.index import CaseTree, build_tree
+from l3_casebase.core.index import METRICS, CaseGrid, CaseTree, build_grid, build_tree
 
 
 @dataclass
@@ -28,6 +28,7 @@ class CaseBase:
     metadata: dict = field(default_factory=dict)
     created: str = ""
     _tree: CaseTree | None = field(default=None, init=False, repr=False, compare=False)
+    _grids: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         self.problems = np.asarray(self.problems, dtype=np.float64).reshape(-1, len(self.state_names))
@@ -59,6 +60,12 @@ class CaseBase:
         if self._tree is None:
             self._tree = build_tree(self.problems, self.scopes)
         return self._tree
+
+    def grid(self, similarity: str) -> CaseGrid:
+        """The candidate grid for ``similarity`` (``index.build_grid``; built on first use)."""
+        if similarity not in self._grids:
+            self._grids[similarity] = build_grid(self.tree(), METRICS[similarity])
+        return self._grids[similarity]
 
     def extended(self, problems, actions, expected_returns, scopes=None) -> CaseBase:
         """A copy with the given cases appended."""

@@ -17,6 +17,15 @@ Each bound is below the cost of every case in the box in floating point as well 
 monotonic), and boxes whose bound equals the best cost are still visited, so the result is the
 one a brute-force scan gives: the lowest cost within the threshold, the lowest case index on
 ties. The search starts with the threshold as best cost, so cases beyond it are never visited.
+
+Small case bases also get a candidate grid per metric (``build_grid``): the box around the
+cases is cut into about ``GRID_CELLS_PER_CASE`` cells per case, and each cell lists the cases
+that can be the best for some point inside it -- those whose lowest possible cost over the
+cell (gaps to the cell) is at most the smallest highest possible cost of any case over the
+cell (distances to its far corners). The best case of a point in the cell, and every case tied
+with it, is in the list, so scanning the list gives the tree's answer in a few cost
+evaluations. Cells are widened by a millionth of their side so that rounding in locating a
+point never puts it outside its cell; points outside the grid go to the tree.
 """
 
 from __future__ import annotations
@@ -160,20 +169,130 @@ def threshold_cost(metric, threshold):
     return threshold if metric != 2 else -max(threshold, _TINY)
 
 
+GRID_CELLS_PER_CASE = 16
+GRID_MAX_CASES = 2048  # the grid's build scans every case for every cell
+GRID_MAX_CELLS = 1 << 16
+_GRID_MARGIN = 1e-6  # of a cell's side
+
+
+class CaseGrid(NamedTuple):
+    """Candidate lists per cell of a regular grid (module docstring); ``metric`` -1: no grid."""
+
+    metric: int
+    lo: np.ndarray  # (d,) grid corner
+    side: np.ndarray  # (d,) cell side per attribute
+    inv_side: np.ndarray  # (d,)
+    cells: np.ndarray  # (d,) cells per attribute (the last attribute varies fastest)
+    first: np.ndarray  # (C + 1,) cell c lists members[first[c]:first[c + 1]]
+    members: np.ndarray  # tree positions
+
+
+NO_GRID = CaseGrid(-1, np.zeros(1), np.ones(1), np.ones(1), np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64),
+                   np.zeros(0, dtype=np.int64))  # fmt: skip
+
+
+@njit(cache=True)
+def _cell_bounds(tree, r, lo, hi, metric):
+    """(lowest, highest) cost of tree position r over the box [lo, hi] (rounding-safe)."""
+    low = high = 0.0
+    for j in range(lo.shape[0]):
+        c = tree.points[r, j]
+        low = _add(low, max(lo[j] - c, c - hi[j], 0.0), tree.scopes[r, j], metric)
+        high = _add(high, max(abs(c - lo[j]), abs(hi[j] - c)), tree.scopes[r, j], metric)
+    return _finish(low, metric), _finish(high, metric)
+
+
+@njit(cache=True)
+def _grid_lists(tree, metric, corner, side, cells, first, members):
+    """Count (``members`` empty) or fill each cell's candidates; returns the total."""
+    d = corner.shape[0]
+    m = tree.points.shape[0]
+    lo, hi = np.empty(d), np.empty(d)
+    low = np.empty(m)
+    total = 0
+    for cell in range(first.shape[0] - 1):
+        rest = cell
+        for j in range(d - 1, -1, -1):
+            k = rest % cells[j]
+            rest //= cells[j]
+            margin = _GRID_MARGIN * side[j]
+            lo[j] = corner[j] + k * side[j] - margin
+            hi[j] = corner[j] + (k + 1) * side[j] + margin
+        best_high = np.inf
+        for r in range(m):
+            low[r], high = _cell_bounds(tree, r, lo, hi, metric)
+            best_high = min(best_high, high)
+        first[cell] = total
+        for r in range(m):
+            if low[r] <= best_high:
+                if members.shape[0]:
+                    members[total] = r
+                total += 1
+    first[first.shape[0] - 1] = total
+    return total
+
+
+def build_grid(tree: CaseTree, metric: int) -> CaseGrid:
+    """The candidate grid of ``tree`` for ``metric``, or ``NO_GRID`` when the case base is too
+    large for it or its attributes are not all spread out."""
+    m, d = tree.points.shape
+    if m > GRID_MAX_CASES:
+        return NO_GRID
+    lo, hi = tree.points.min(axis=0), tree.points.max(axis=0)
+    width = hi - lo
+    if (width <= 0).any():
+        return NO_GRID
+    lo, width = lo - 0.05 * width, 1.1 * width
+    # cells square in the metric's units: the scope radii for gaussian (when finite), raw otherwise
+    scale = tree.scope_max if metric == METRICS["gaussian"] and np.isfinite(tree.scope_max).all() else np.ones(d)
+    units = width / scale
+    target = min(GRID_CELLS_PER_CASE * m, GRID_MAX_CELLS)
+    step = (np.prod(units) / target) ** (1.0 / d)
+    cells = np.maximum(1, np.floor(units / step)).astype(np.int64)
+    side = width / cells
+    first = np.zeros(int(np.prod(cells)) + 1, dtype=np.int64)
+    total = _grid_lists(tree, metric, lo, side, cells, first, np.zeros(0, dtype=np.int64))
+    members = np.empty(total, dtype=np.int64)
+    _grid_lists(tree, metric, lo, side, cells, first, members)
+    return CaseGrid(metric, lo, side, 1.0 / side, cells, first, members)
+
+
 STACK_SIZE = 64  # node stack of a search: the depth of a median-split tree is log2(M / LEAF_SIZE)
 
 
 @njit(cache=True, inline="always")
-def nearest(tree, p, metric, bound, stack):
+def _grid_cell(grid, p):
+    """The grid cell holding p, or -1 outside the grid."""
+    cell = 0
+    for j in range(p.shape[0]):
+        x = (p[j] - grid.lo[j]) * grid.inv_side[j]
+        if not (x >= 0.0 and x < grid.cells[j]):
+            return -1
+        cell = cell * grid.cells[j] + np.int64(x)
+    return cell
+
+
+@njit(cache=True, inline="always")
+def nearest(tree, grid, p, metric, bound, stack):
     """(case index, cost) of the best case with cost <= ``bound``; (-1, inf) if there is none.
 
-    ``stack`` is scratch space of ``STACK_SIZE`` int64 (callers in hot loops reuse one).
+    Scans p's grid cell when ``grid`` was built for ``metric``, else walks the tree; ``stack``
+    is scratch space of ``STACK_SIZE`` int64 (callers in hot loops reuse one).
     """
     best_cost = bound
     best = tree.index.shape[0]  # above every case index: the first case at the bound wins
     best_r = -1
-    top = 0
-    stack[0] = 0
+    cell = _grid_cell(grid, p) if grid.metric == metric else -1
+    if cell >= 0:
+        for q in range(grid.first[cell], grid.first[cell + 1]):
+            r = grid.members[q]
+            cost = _case_cost(tree, r, p, metric)
+            if cost < best_cost or (cost == best_cost and tree.index[r] < best):
+                best_cost, best, best_r = cost, tree.index[r], r
+        top = -1
+    else:
+        top = 0
+        stack[0] = 0
     while top >= 0:
         k = stack[top]
         top -= 1
@@ -197,7 +316,7 @@ def nearest(tree, p, metric, bound, stack):
 
 
 @njit(cache=True, inline="always")
-def best_case(tree, problem, projections, metric, bound, point, stack):
+def best_case(tree, grid, problem, projections, metric, bound, point, stack):
     """Eq. 11: the best case over the projections of one problem (earliest projection on ties).
 
     Returns (case index or -1, cost, projection index or -1). ``point`` (d,) and ``stack``
@@ -207,16 +326,16 @@ def best_case(tree, problem, projections, metric, bound, point, stack):
     for k in range(projections.shape[0]):
         for j in range(projections.shape[1]):
             point[j] = problem[projections[k, j]]
-        case, cost = nearest(tree, point, metric, bound, stack)
+        case, cost = nearest(tree, grid, point, metric, bound, stack)
         if case >= 0 and cost < best_cost:
             best, best_cost, best_p = case, cost, k
     return best, best_cost, best_p
 
 
 @njit(cache=True)
-def query_many(tree, problems, projections, metric, threshold, case, cost, projection):
+def query_many(tree, grid, problems, projections, metric, threshold, case, cost, projection):
     bound = threshold_cost(metric, threshold)
     point = np.empty(projections.shape[1])
     stack = np.empty(STACK_SIZE, dtype=np.int64)
     for i in range(problems.shape[0]):
-        case[i], cost[i], projection[i] = best_case(tree, problems[i], projections, metric, bound, point, stack)
+        case[i], cost[i], projection[i] = best_case(tree, grid, problems[i], projections, metric, bound, point, stack)

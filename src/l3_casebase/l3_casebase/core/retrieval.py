@@ -4,7 +4,8 @@ A problem (target state) is read in case space through ``P`` projections (rows o
 vectors into the problem): Eq. 11 reads a 3D mountain-car state ``(x, x_dot, y, y_dot)`` as
 ``(x, x_dot)`` and as ``(y, y_dot)``. For each problem the best case over all projections is
 retrieved (first projection on ties, then the lowest case index) among the cases that pass
-the threshold; the search is exact and runs on the case base's k-d tree (``index.py``).
+the threshold; the search is exact and runs on the case base's k-d tree or, for small case
+bases, its candidate grid (``index.py``).
 
 * ``manhattan`` (Eq. 8 with ``dist = |a - b|``; Eq. 11): score = sum |c_i - p_i|, a distance;
   accepted when ``<= threshold`` (authors' code: 0.10).
@@ -82,7 +83,8 @@ def retrieve(
     cost = np.empty(n)
     proj = np.empty(n, dtype=np.int64)
     metric = METRICS[similarity]
-    query_many(case_base.tree(), problems, projections, metric, float(threshold), case, cost, proj)
+    tree, grid = case_base.tree(), case_base.grid(similarity)
+    query_many(tree, grid, problems, projections, metric, float(threshold), case, cost, proj)
     found = case >= 0
     safe = np.where(found, case, 0)
     score = np.where(found, -cost, 0.0) if metric == METRICS["gaussian"] else cost

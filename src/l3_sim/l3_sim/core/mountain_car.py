@@ -89,10 +89,10 @@ class MountainCarSettings:
 
 
 @njit(cache=True, inline="always")
-def mountain_car_step(state, push, params):
+def mountain_car_step(state, push, action, params):
     """Advance one car by Eq. 9 in place; return (reward, terminated).
 
-    ``state`` is (q, q_dot) per axis, ``push`` the action's row of {-1, 0, 1} per axis,
+    ``state`` is (q, q_dot) per axis, ``push[action]`` the action's row of {-1, 0, 1} per axis,
     ``params`` ``MountainCarSettings.kernel_params()``. The batch engine and ``MountainCar``
     both call this, so in-process and graph runs share one implementation of the physics.
     """
@@ -106,9 +106,9 @@ def mountain_car_step(state, push, params):
         params[6],
     )
     at_goal = True
-    for k in range(push.shape[0]):
+    for k in range(push.shape[1]):
         pos = state[2 * k]
-        vel = state[2 * k + 1] + thrust * push[k] - gravity * np.cos(3.0 * pos)
+        vel = state[2 * k + 1] + thrust * push[action, k] - gravity * np.cos(3.0 * pos)
         vel = min(max(vel, -v_max), v_max)
         pos = min(max(pos + vel, p_min), p_max)
         if walls >= 1 and pos == p_min and vel < 0.0:
@@ -128,7 +128,7 @@ def _step_all(states, actions, push, params, steps, max_steps, rewards, terminat
         if actions[i] < 0:
             rewards[i], terminated[i], truncated[i] = 0.0, False, False
             continue
-        rewards[i], terminated[i] = mountain_car_step(states[i], push[actions[i]], params)
+        rewards[i], terminated[i] = mountain_car_step(states[i], push, actions[i], params)
         steps[i] += 1
         truncated[i] = not terminated[i] and steps[i] >= max_steps
 
