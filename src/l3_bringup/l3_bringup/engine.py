@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
-from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import NamedTuple
 
 import numpy as np
@@ -286,26 +286,43 @@ def run_batch(
     _begin(starts, ep, hk, sched, srule, agent.rule, agent.coder, lr, mask)
     shared = (ep, sched, lr, mask)  # each thread steps a trial on its own rows of these
     own = [_own_rows(shared, i) for i in range(n)]
-    done = np.zeros(n, dtype=np.int64)
-    # trials differ in length: the pool hands them out one at a time
+    stops = [min(stop, episodes) for stop in range(EPISODES_PER_CALL, episodes + EPISODES_PER_CALL, EPISODES_PER_CALL)]
+
+    def advance(i: int, k: int) -> tuple[int, int]:
+        """Run trial i to ``stops[k]`` episodes."""
+        ep_i, sched_i, lr_i, mask_i = own[i]
+        _run(0, kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stops[k], ep_i, hk,
+             sched_i, srule, agent.rule, agent.coder, lr_i, mask_i)  # fmt: skip
+        _give_back(own[i], shared, i)
+        return i, k
+
+    def report(k: int) -> None:
+        first = stops[k - 1] if k else 0
+        rows, cols = np.repeat(np.arange(n), stops[k] - first), np.tile(np.arange(first, stops[k]), n)
+        on_episodes(EpisodeBatch(rows, cols, ep.returns[rows, cols], ep.steps[rows, cols], ep.xi[rows, cols],
+                                 ep.heuristic_fraction[rows, cols]))  # fmt: skip
+
+    # Each trial's next stretch starts as soon as its last one ends (no waiting for the slowest
+    # trial); stretches are reported in order once every trial has finished them. Asked to
+    # stop, every trial still runs to the furthest stop any has begun, so all end level.
+    last = 0 if should_stop is not None and should_stop() else len(stops)
+    finished, reported, begun = [0] * len(stops), 0, 0
     with ThreadPoolExecutor(max(1, min(threads or os.cpu_count() or 1, n))) as pool:
-        for stop in range(EPISODES_PER_CALL, episodes + EPISODES_PER_CALL, EPISODES_PER_CALL):
-            if should_stop is not None and should_stop():
-                break
-
-            def advance(i: int, stop: int = stop) -> None:
-                ep_i, sched_i, lr_i, mask_i = own[i]
-                _run(0, kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stop, ep_i, hk,
-                     sched_i, srule, agent.rule, agent.coder, lr_i, mask_i)  # fmt: skip
-                _give_back(own[i], shared, i)
-
-            list(pool.map(advance, range(n)))
-            if on_episodes is not None:
-                rows = np.repeat(np.arange(n), ep.episode - done)
-                cols = np.concatenate([np.arange(a, b) for a, b in zip(done, ep.episode, strict=True)])
-                on_episodes(EpisodeBatch(rows, cols, ep.returns[rows, cols], ep.steps[rows, cols],
-                                         ep.xi[rows, cols], ep.heuristic_fraction[rows, cols]))  # fmt: skip
-            done = ep.episode.copy()
+        pending = {pool.submit(advance, i, 0) for i in range(n)} if last else set()
+        while pending:
+            complete, pending = wait(pending, return_when=FIRST_COMPLETED)
+            for future in complete:
+                i, k = future.result()
+                finished[k] += 1
+                if last == len(stops) and should_stop is not None and should_stop():
+                    last = begun + 1
+                if k + 1 < last:
+                    pending.add(pool.submit(advance, i, k + 1))
+                    begun = max(begun, k + 1)
+            while reported < last and finished[reported] == n:
+                if on_episodes is not None:
+                    report(reported)
+                reported += 1
     return LearningCurves(ep.returns, ep.steps, ep.xi, ep.heuristic_fraction)
 
 
