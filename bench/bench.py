@@ -8,7 +8,8 @@ Figures, all measured in this one run:
     30 trials x 1000 episodes, stage 1 and 2 included) -> wall time, agent-steps/s per learner,
     peak RSS;
   * the graph's tick rate with 30 trials per tick (agent node stepping the sim node) beside
-    the raw rclpy publish->reply round-trip rate between two processes (``bench/echo.py``);
+    the raw rclpy publish->reply round-trip rate between two processes (``bench/echo.py``),
+    measured just before and just after the graph run (their mean is the floor);
   * case-query latency p50/p99 in-process at 500 .. 10^6 cases (Eq. 11, two projections), and
     over the case-base service beside an empty call;
   * Hebbian mapping time for 100 000 iterations.
@@ -130,11 +131,16 @@ def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
     from l3_casebase.conversions import case_messages
     from l3_msgs.srv import DescribeCaseBase, InsertCases, QueryCases
 
-    floor = subprocess.run([sys.executable, str(HERE / "echo.py"), "--trials", "30"], capture_output=True, text=True,
-                           check=True, timeout=120)  # fmt: skip
-    floor_rate = float(json.loads(floor.stdout.strip().splitlines()[-1])["roundtrips_per_s"])
+    def floor() -> float:
+        run = subprocess.run([sys.executable, str(HERE / "echo.py"), "--trials", "30"], capture_output=True, text=True,
+                             check=True, timeout=120)  # fmt: skip
+        return float(json.loads(run.stdout.strip().splitlines()[-1])["roundtrips_per_s"])
+
+    # the floor drifts with the machine's load: measured just before and just after the graph
+    # run, and the graph is compared with their mean
+    floor_before = floor()
     rclpy.init()
-    out = {"floor_roundtrips_per_s": floor_rate}
+    out = {}
     with tempfile.TemporaryDirectory() as logs, launch_graph("bench", Path(logs)):
         client = GraphClient("bench")
         try:
@@ -150,7 +156,6 @@ def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
             steps = np.asarray(result["curves"]["steps"])
             ticks = int(steps.sum(axis=1).max())
             out.update(ticks=ticks, ticks_per_s=ticks / dt, trials_per_tick=int(job.trials))
-            log(f"graph: {ticks} ticks of {job.trials} trials in {dt:.1f} s; floor {floor_rate:.0f} round trips/s")
             rng = np.random.default_rng(0)
             problems = rng.uniform([-1.2, -0.07], [0.6, 0.07], (500, 2))
             cb = CaseBase("bench", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"), problems,
@@ -177,6 +182,11 @@ def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
         finally:
             client.destroy()
             rclpy.try_shutdown()
+    floor_after = floor()
+    out.update(floor_before_roundtrips_per_s=floor_before, floor_after_roundtrips_per_s=floor_after,
+               floor_roundtrips_per_s=(floor_before + floor_after) / 2)  # fmt: skip
+    log(f"graph: {out['ticks']} ticks of {out['trials_per_tick']} trials, {out['ticks_per_s']:.0f} ticks/s; floor "
+        f"{floor_before:.0f} before, {floor_after:.0f} after (round trips/s)")  # fmt: skip
     return out
 
 

@@ -207,7 +207,7 @@ class Learners(NamedTuple):
 
     theta: np.ndarray  # (N, memory) weights
     feats: np.ndarray  # (N, A, tilings) active tiles of the current state
-    q: np.ndarray  # (N, A) Q of the current state
+    q: np.ndarray  # (N, A) Q of the current state (after a step, only the chosen action's is current)
     actions: np.ndarray  # (N,) action chosen for the current state
     nz: np.ndarray  # (N, max_traces) traced tiles
     val: np.ndarray  # (N, max_traces) their trace values
@@ -293,7 +293,12 @@ def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, co
     count = _update_and_decay(rule.alpha_per_tile * delta, rule.gamma * rule.lam, floor, count, theta, nz, val, inv)
     if rule.watkins and not greedy:
         count = _clear(count, nz, inv)
-    _q_of(theta, fe, q)
+    # the next step reads Q(s', a') alone (its delta); the other actions' values are recomputed
+    # at s'' before anything reads them
+    total = 0.0
+    for j in range(n_til):
+        total += theta[fe[nxt, j]]
+    q[nxt] = total
     lr.nnz[i], lr.floor[i], lr.actions[i] = count, floor, nxt
 
 
