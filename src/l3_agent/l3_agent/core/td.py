@@ -72,10 +72,7 @@ class TDSettings:
 
 
 # The trace helpers work on one trial's rows (1-D views) and keep the trace count in a local
-# that they return, so numba can hold it in a register. ``_drop``'s swap-remove is written out
-# again in the two loops of every step (clearing other actions' traces, the decay pass): through
-# the inlined call those loops run markedly slower (see `make bench`'s mc3d_sarsa_steps_per_s when
-# trying it), so only the rare full-list cull calls it.
+# that they return, so numba can hold it in a register.
 
 
 @njit(cache=True, inline="always")
@@ -131,13 +128,7 @@ def _update_and_decay(step, rate, floor, count, theta, nz, val, inv):
         theta[f] += step * e
         e *= rate
         if e < floor:
-            inv[f] = -1
-            count -= 1
-            if loc != count:
-                moved = nz[count]
-                nz[loc] = moved
-                val[loc] = val[count]
-                inv[moved] = loc
+            count = _drop(loc, count, nz, val, inv)
         else:
             val[loc] = e
         loc -= 1
@@ -261,13 +252,7 @@ def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, co
                 for j in range(n_til):
                     loc = inv[fe[b, j]]
                     if loc >= 0:
-                        inv[nz[loc]] = -1
-                        count -= 1
-                        if loc != count:
-                            moved = nz[count]
-                            nz[loc] = moved
-                            val[loc] = val[count]
-                            inv[moved] = loc
+                        count = _drop(loc, count, nz, val, inv)
     for j in range(n_til):  # replacing traces: e = 1 on the taken action's tiles
         f = fe[a, j]
         loc = inv[f]
