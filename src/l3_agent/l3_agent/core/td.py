@@ -118,8 +118,7 @@ def _update_and_decay(step, rate, floor, count, theta, nz, val, inv):
     The list is walked from its end so that a dropped trace's hole is filled by one already
     done (O(1) per drop; compacting instead would rewrite the index of every survivor).
     The list's order never changes a result: each tile appears once, culls remove by value.
-    Returns the new count. Left to LLVM to inline: numba's own inlining put this loop's
-    count and bases on the stack, reloaded every iteration.
+    Returns the new count. (Not marked inline: inlined it measured no faster.)
     """
     loc = count - 1
     while loc >= 0:
@@ -136,13 +135,19 @@ def _update_and_decay(step, rate, floor, count, theta, nz, val, inv):
 
 
 @njit(cache=True, inline="always")
+def _q_action(theta, feats, a):
+    """Q(s, a) = sum of action a's active tiles' weights (one trial's rows)."""
+    total = 0.0
+    for j in range(feats.shape[1]):
+        total += theta[feats[a, j]]
+    return total
+
+
+@njit(cache=True, inline="always")
 def _q_of(theta, feats, q):
-    """Q(s, a) = sum of the active tiles' weights, for every action (one trial's rows)."""
+    """Q(s, .) for every action."""
     for a in range(feats.shape[0]):
-        total = 0.0
-        for j in range(feats.shape[1]):
-            total += theta[feats[a, j]]
-        q[a] = total
+        q[a] = _q_action(theta, feats, a)
 
 
 @njit(cache=True, inline="always")
@@ -280,10 +285,7 @@ def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, co
         count = _clear(count, nz, inv)
     # the next step reads Q(s', a') alone (its delta); the other actions' values are recomputed
     # at s'' before anything reads them
-    total = 0.0
-    for j in range(n_til):
-        total += theta[fe[nxt, j]]
-    q[nxt] = total
+    q[nxt] = _q_action(theta, fe, nxt)
     lr.nnz[i], lr.floor[i], lr.actions[i] = count, floor, nxt
 
 
