@@ -273,44 +273,47 @@ def _grid_cell(grid, p):
 
 
 @njit(cache=True, inline="always")
+def _better(tree, r, p, metric, best_cost, best):
+    """(cost, case index) of tree position r if it beats the best so far (lower cost, then
+    lower case index), else the best so far."""
+    cost = _case_cost(tree, r, p, metric)
+    if cost < best_cost or (cost == best_cost and tree.index[r] < best):
+        return cost, tree.index[r]
+    return best_cost, best
+
+
+@njit(cache=True, inline="always")
 def nearest(tree, grid, p, metric, bound, stack):
     """(case index, cost) of the best case with cost <= ``bound``; (-1, inf) if there is none.
 
     Scans p's grid cell when ``grid`` was built for ``metric``, else walks the tree; ``stack``
     is scratch space of ``STACK_SIZE`` int64 (callers in hot loops reuse one).
     """
-    best_cost = bound
-    best = tree.index.shape[0]  # above every case index: the first case at the bound wins
-    best_r = -1
+    none = tree.index.shape[0]  # above every case index: the first case at the bound wins
+    best_cost, best = bound, none
     cell = _grid_cell(grid, p) if grid.metric == metric else -1
     if cell >= 0:
         for q in range(grid.first[cell], grid.first[cell + 1]):
-            r = grid.members[q]
-            cost = _case_cost(tree, r, p, metric)
-            if cost < best_cost or (cost == best_cost and tree.index[r] < best):
-                best_cost, best, best_r = cost, tree.index[r], r
-        top = -1
+            best_cost, best = _better(tree, grid.members[q], p, metric, best_cost, best)
     else:
         top = 0
         stack[0] = 0
-    while top >= 0:
-        k = stack[top]
-        top -= 1
-        if _box_bound(tree, k, p, metric) > best_cost:
-            continue
-        if tree.left[k] < 0:
-            for r in range(tree.start[k], tree.end[k]):
-                cost = _case_cost(tree, r, p, metric)
-                if cost < best_cost or (cost == best_cost and tree.index[r] < best):
-                    best_cost, best, best_r = cost, tree.index[r], r
-            continue
-        near, far = tree.left[k], tree.right[k]
-        if _box_bound(tree, far, p, metric) < _box_bound(tree, near, p, metric):
-            near, far = far, near
-        stack[top + 1] = far
-        stack[top + 2] = near
-        top += 2
-    if best_r < 0:
+        while top >= 0:
+            k = stack[top]
+            top -= 1
+            if _box_bound(tree, k, p, metric) > best_cost:
+                continue
+            if tree.left[k] < 0:
+                for r in range(tree.start[k], tree.end[k]):
+                    best_cost, best = _better(tree, r, p, metric, best_cost, best)
+                continue
+            near, far = tree.left[k], tree.right[k]
+            if _box_bound(tree, far, p, metric) < _box_bound(tree, near, p, metric):
+                near, far = far, near
+            stack[top + 1] = far
+            stack[top + 2] = near
+            top += 2
+    if best == none:
         return -1, np.inf
     return best, best_cost
 
