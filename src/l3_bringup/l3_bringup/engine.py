@@ -174,8 +174,8 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
     loop with this many branches numba cannot prune the counts it adds around every array
     passed to an inlined helper, and those atomic updates were a large share of each step
     (numba issue #2350 shows the same effect and the same remedy). Every row view is taken
-    before the loop as well (see ``td.TrialRows``). Slices are filled element by element,
-    which needs no runtime."""
+    before the loop as well (see ``td.TrialRows``); slices are filled with ``fill`` or a loop,
+    which need no runtime."""
     episodes = starts.shape[1]
     last = min(stop, episodes)
     state, mask_row, point, stack = ep.state[i], mask[i], ep.point[i], ep.stack[i]
@@ -212,18 +212,26 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
 
 
 @njit(cache=True, nogil=True, _nrt=False)
-def _run(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
-    """``_run_trial`` without the GIL, so one Python thread per core runs trials side by side."""
-    _run_trial(trial, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask)
+def _run(kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
+    """``_run_trial`` on one trial's own rows (trial 0 of these arrays) without the GIL, so one
+    Python thread per core runs trials side by side."""
+    _run_trial(0, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask)
 
 
 _OWN_ROW_BYTES = 4096  # per-trial rows smaller than this get cache lines of their own
 
 
-def _own_row(a: np.ndarray, i: int) -> np.ndarray:
+class OwnRows(NamedTuple):
+    """One trial's rows of the shared arrays, and the private copies to hand back."""
+
+    rows: tuple  # the shared tuple's shape, each array replaced by trial i's (1, ...) row
+    copies: list  # (private row, shared array) pairs; the other rows are views
+
+
+def _own_row(a: np.ndarray, i: int, copies: list) -> np.ndarray:
     """Row i of ``a`` as a (1, ...) array: a view when the row is large, else a copy on cache lines
     no other trial's row shares (threads writing neighbouring rows would make the line bounce
-    between cores on every step)."""
+    between cores on every step), noted in ``copies``."""
     row = a[i : i + 1]
     if row.nbytes >= _OWN_ROW_BYTES:
         return row
@@ -232,22 +240,22 @@ def _own_row(a: np.ndarray, i: int) -> np.ndarray:
     start = -buffer.ctypes.data % line
     out = buffer[start : start + row.nbytes].view(a.dtype).reshape(row.shape)
     out[...] = row
+    copies.append((out, a))
     return out
 
 
-def _own_rows(shared: tuple, i: int) -> tuple:
-    """Trial i's rows of ``shared`` (named tuples of arrays, or arrays), in the same shapes."""
-    return tuple(_own_row(t, i) if isinstance(t, np.ndarray) else type(t)(*(_own_row(a, i) for a in t))
+def _own_rows(shared: tuple, i: int) -> OwnRows:
+    """Trial i's rows of ``shared`` (named tuples of arrays, or arrays)."""
+    copies: list = []
+    rows = tuple(_own_row(t, i, copies) if isinstance(t, np.ndarray) else type(t)(*(_own_row(a, i, copies) for a in t))
                  for t in shared)  # fmt: skip
+    return OwnRows(rows, copies)
 
 
-def _give_back(own: tuple, shared: tuple, i: int) -> None:
-    """Copy trial i's private rows back into the shared arrays (views need nothing)."""
-    for mine, theirs in zip(own, shared, strict=True):
-        pairs = [(mine, theirs)] if isinstance(theirs, np.ndarray) else zip(mine, theirs, strict=True)
-        for a, b in pairs:
-            if not np.shares_memory(a, b):
-                b[i : i + 1] = a
+def _give_back(own: OwnRows, i: int) -> None:
+    """Copy trial i's private rows back into the shared arrays."""
+    for mine, theirs in own.copies:
+        theirs[i : i + 1] = mine
 
 
 def run_batch(
@@ -290,10 +298,10 @@ def run_batch(
 
     def advance(i: int, k: int) -> tuple[int, int]:
         """Run trial i to ``stops[k]`` episodes."""
-        ep_i, sched_i, lr_i, mask_i = own[i]
-        _run(0, kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stops[k], ep_i, hk,
-             sched_i, srule, agent.rule, agent.coder, lr_i, mask_i)  # fmt: skip
-        _give_back(own[i], shared, i)
+        ep_i, sched_i, lr_i, mask_i = own[i].rows
+        _run(kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stops[k], ep_i, hk, sched_i,
+             srule, agent.rule, agent.coder, lr_i, mask_i)  # fmt: skip
+        _give_back(own[i], i)
         return i, k
 
     def report(k: int) -> None:
