@@ -55,7 +55,7 @@ class TileCoderSpec:
 
 class Coder(NamedTuple):
     """A ``TileCoderSpec`` as the kernels read it: every hash term that does not depend on the
-    state is looked up once here (``TileCoderSpec.coder``)."""
+    state is looked up once here (``make_coder``)."""
 
     order: np.ndarray  # (d,) state variable tiled as dimension i
     scales: np.ndarray  # (d,) num_tilings / tile width, by state variable
