@@ -9,7 +9,7 @@ Figures, all measured in this one run:
     peak RSS;
   * the graph's tick rate with 30 trials per tick (agent node stepping the sim node) beside
     the raw rclpy publish->reply round-trip rate between two processes (``bench/echo.py``),
-    measured just before and just after the graph run (their mean is the floor);
+    in alternating rounds (the median round's ratio is reported, see ``graph``);
   * case-query latency p50/p99 in-process at 500 .. 10^6 cases (Eq. 11, two projections), and
     over the case-base service beside an empty call;
   * Hebbian mapping time for 100 000 iterations.
@@ -123,8 +123,13 @@ def mapping_time() -> float:
     return time.perf_counter() - t0
 
 
-def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
-    """Graph tick rate (30 trials per tick), raw round trip floor, service query latency."""
+def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
+    """Graph tick rate (30 trials per tick) against the raw round-trip floor, service query latency.
+
+    The floor drifts with the machine's load (1.2-2.4 k round trips/s within minutes here), so
+    floor and graph are measured in turns -- floor, graph, floor, ..., floor -- and each graph
+    run is compared with the mean of the floors either side of it; the median ratio is reported.
+    """
     import rclpy
 
     from l3_bringup.graph import GraphClient, launch_graph
@@ -132,15 +137,12 @@ def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
     from l3_msgs.srv import DescribeCaseBase, InsertCases, QueryCases
 
     def floor() -> float:
-        run = subprocess.run([sys.executable, str(HERE / "echo.py"), "--trials", "30"], capture_output=True, text=True,
-                             check=True, timeout=120)  # fmt: skip
+        run = subprocess.run([sys.executable, str(HERE / "echo.py"), "--trials", "30", "--seconds", "3"],
+                             capture_output=True, text=True, check=True, timeout=120)  # fmt: skip
         return float(json.loads(run.stdout.strip().splitlines()[-1])["roundtrips_per_s"])
 
-    # the floor drifts with the machine's load: measured just before and just after the graph
-    # run, and the graph is compared with their mean
-    floor_before = floor()
     rclpy.init()
-    out = {}
+    out: dict = {"rounds": []}
     with tempfile.TemporaryDirectory() as logs, launch_graph("bench", Path(logs)):
         client = GraphClient("bench")
         try:
@@ -150,12 +152,21 @@ def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
             warm = replace(job, episodes=1, domain_options={**job.domain_options, "max_steps": 20})
             client.run_job("bench-warmup", "target", warm, poll_s=0.05)  # the agent's JIT cache loads, peers connect
             job = replace(job, episodes=ticks_episodes, domain_options={**job.domain_options, "max_steps": max_steps})
-            t0 = time.perf_counter()
-            result = client.run_job("bench", "target", job, poll_s=0.05)
-            dt = time.perf_counter() - t0
-            steps = np.asarray(result["curves"]["steps"])
-            ticks = int(steps.sum(axis=1).max())
-            out.update(ticks=ticks, ticks_per_s=ticks / dt, trials_per_tick=int(job.trials))
+            floors = [floor()]
+            for k in range(rounds):
+                t0 = time.perf_counter()
+                result = client.run_job(f"bench-{k}", "target", job, poll_s=0.05)
+                dt = time.perf_counter() - t0
+                floors.append(floor())
+                ticks = int(np.asarray(result["curves"]["steps"]).sum(axis=1).max())
+                mean_floor = (floors[-2] + floors[-1]) / 2
+                out["rounds"].append({"ticks": ticks, "ticks_per_s": ticks / dt, "floor_roundtrips_per_s": mean_floor,
+                                      "ratio": ticks / dt / mean_floor})  # fmt: skip
+                log(f"graph round {k + 1}/{rounds}: {ticks / dt:.0f} ticks/s; floor {floors[-2]:.0f} before, "
+                    f"{floors[-1]:.0f} after (round trips/s)")  # fmt: skip
+            median = sorted(out["rounds"], key=lambda r: r["ratio"])[len(out["rounds"]) // 2]
+            out.update(ticks_per_s=median["ticks_per_s"], floor_roundtrips_per_s=median["floor_roundtrips_per_s"],
+                       tick_ratio=median["ratio"], trials_per_tick=int(job.trials), floors=floors)  # fmt: skip
             rng = np.random.default_rng(0)
             problems = rng.uniform([-1.2, -0.07], [0.6, 0.07], (500, 2))
             cb = CaseBase("bench", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"), problems,
@@ -168,25 +179,23 @@ def graph(ticks_episodes: int, max_steps: int, calls: int) -> dict:
                                        projection=[0, 1, 2, 3], projection_width=2, similarity="manhattan",
                                        threshold=0.1)  # fmt: skip
             empty = DescribeCaseBase.Request(name="bench")
-            for name, srv, req, sub in (("query", QueryCases, query, "query"),
-                                        ("empty", DescribeCaseBase, empty, "describe")):  # fmt: skip
-                path = client.service("casebase", sub)
-                client.caller.call(srv, path, req)
-                times = []
-                for _ in range(calls):
+            calls_of = (("query", QueryCases, query, client.service("casebase", "query")),
+                        ("empty", DescribeCaseBase, empty, client.service("casebase", "describe")))  # fmt: skip
+            times: dict[str, list[float]] = {name: [] for name, *_ in calls_of}
+            for k in range(calls + 1):  # in turns, so that drift touches both alike; the first is a warm-up
+                for name, srv, req, path in calls_of:
                     t0 = time.perf_counter_ns()
                     client.caller.call(srv, path, req)
-                    times.append((time.perf_counter_ns() - t0) / 1e3)
-                out[f"service_{name}_p50_us"] = float(np.percentile(times, 50))
+                    if k:
+                        times[name].append((time.perf_counter_ns() - t0) / 1e3)
+            for name, samples in times.items():
+                out[f"service_{name}_p50_us"] = float(np.percentile(samples, 50))
             log(f"service query p50 {out['service_query_p50_us']:.0f} us, empty {out['service_empty_p50_us']:.0f} us")
         finally:
             client.destroy()
             rclpy.try_shutdown()
-    floor_after = floor()
-    out.update(floor_before_roundtrips_per_s=floor_before, floor_after_roundtrips_per_s=floor_after,
-               floor_roundtrips_per_s=(floor_before + floor_after) / 2)  # fmt: skip
-    log(f"graph: {out['ticks']} ticks of {out['trials_per_tick']} trials, {out['ticks_per_s']:.0f} ticks/s; floor "
-        f"{floor_before:.0f} before, {floor_after:.0f} after (round trips/s)")  # fmt: skip
+    log(f"graph: median round {out['ticks_per_s']:.0f} ticks/s of {out['trials_per_tick']} trials over "
+        f"{out['floor_roundtrips_per_s']:.0f} round trips/s = {out['tick_ratio']:.2f}")  # fmt: skip
     return out
 
 
@@ -213,7 +222,7 @@ def main(argv: list[str] | None = None) -> int:
     queries = case_queries(sizes, 500 if args.quick else 2000)
     log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
     t2 = table2(episodes)
-    g = {} if args.no_graph else graph(4, 1500, 300 if args.quick else 1000)
+    g = {} if args.no_graph else graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
 
     sarsa = t2["learners"]["SARSA(λ)"]["steps_per_s"]
     l3 = t2["learners"]["L3-SARSA(λ)"]["steps_per_s"]
@@ -251,7 +260,7 @@ def main(argv: list[str] | None = None) -> int:
     if g:
         doc.update(graph_ticks_per_s=g["ticks_per_s"], graph_floor_roundtrips_per_s=g["floor_roundtrips_per_s"],
                    graph=g)  # fmt: skip
-        doc["ratios"]["graph_tick_ratio"] = g["ticks_per_s"] / g["floor_roundtrips_per_s"]
+        doc["ratios"]["graph_tick_ratio"] = g["tick_ratio"]
         doc["ratios"]["service_query_over_empty"] = g["service_query_p50_us"] / g["service_empty_p50_us"]
     args.out.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
 

@@ -94,7 +94,7 @@ class Reference:
         return self.actions.copy()
 
 
-def drive(agent, env_name, episodes, heuristic=None, **env_options):
+def drive(agent, env_name, episodes, heuristic=None, *, step_options=None, **env_options):
     """run_learning's loop, written against either learner (start/step/actions)."""
     env = make_domain(env_name, agent_trials(agent), seed=0, **env_options)
     n = agent_trials(agent)
@@ -111,7 +111,8 @@ def drive(agent, env_name, episodes, heuristic=None, **env_options):
     while (done < episodes).any():
         active = done < episodes
         r = env.step(np.where(active, agent.actions, -1))
-        agent.step(active, r.rewards, r.terminated, r.final_states, mask(r.final_states), kind, xi, eta)
+        agent.step(active, r.rewards, r.terminated, r.final_states, mask(r.final_states), kind, xi, eta,
+                   **(step_options or {}))  # fmt: skip
         ended = active & (r.terminated | r.truncated)
         if ended.any():
             done[ended] += 1
@@ -132,6 +133,55 @@ def test_kernel_equals_reference_2d(algorithm, epsilon):
     slow = drive(Reference(SPEC2, settings, 2, seed=4), "mountain_car_2d", 3, max_steps=400)
     np.testing.assert_array_equal(fast.theta, slow.theta)
     assert np.abs(fast.theta).sum() > 0
+
+
+@pytest.mark.parametrize("algorithm", ["sarsa_lambda", "q_lambda"])
+def test_deferred_updates_equal_reference(algorithm):
+    """Updates left pending by ``defer_update`` run at the trial's next step or start, or when
+    the weights are read: every action and weight is as without deferral."""
+    settings = TDSettings(algorithm=algorithm, alpha=0.5, lam=0.9, epsilon=0.1, max_traces=60)
+    fast = drive(TDAgent(SPEC2, settings, 3, seed=4), "mountain_car_2d", 3, step_options={"defer_update": True},
+                 max_steps=300)  # fmt: skip
+    slow = drive(Reference(SPEC2, settings, 3, seed=4), "mountain_car_2d", 3, max_steps=300)
+    np.testing.assert_array_equal(fast.actions, slow.actions)
+    np.testing.assert_array_equal(fast.theta, slow.theta)  # (the read runs the last pending updates)
+
+
+class RemoteDomain:
+    """A domain behind ``step_async`` (as ``l3_common.clients.SimClient``), logging the order."""
+
+    def __init__(self, domain, log):
+        self.domain, self.log = domain, log
+
+    def reset(self, seed=None):
+        return self.domain.reset(seed)
+
+    def step(self, actions):
+        raise AssertionError("the runner steps a remote environment with step_async")
+
+    def step_async(self, actions):
+        self.log.append("sent")
+        result = self.domain.step(actions)
+
+        def finish():
+            self.log.append("received")
+            return result
+
+        return finish
+
+
+def test_runner_updates_while_a_remote_step_is_out():
+    log = []
+    settings = TDSettings(alpha=0.5, lam=0.9)
+    agent = TDAgent(SPEC2, settings, 2, seed=6)
+    apply_updates = agent.apply_updates
+    agent.apply_updates = lambda: (log.append("update"), apply_updates())
+    remote = run_learning(RemoteDomain(make_domain("mountain_car_2d", 2, seed=6, max_steps=200), log), agent, 2)
+    local_agent = TDAgent(SPEC2, settings, 2, seed=6)
+    local = run_learning(make_domain("mountain_car_2d", 2, seed=6, max_steps=200), local_agent, 2)
+    assert log[:6] == ["sent", "update", "received"] * 2 and len(log) == 3 * remote.steps.sum(axis=1).max()
+    np.testing.assert_array_equal(remote.returns, local.returns)
+    np.testing.assert_array_equal(agent.theta, local_agent.theta)
 
 
 @pytest.mark.parametrize(

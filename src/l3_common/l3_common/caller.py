@@ -15,6 +15,31 @@ from rclpy.node import Node
 from l3_common.service import PeerUnavailable, RemoteError
 
 
+class PendingCall:
+    """A request on its way: ``result()`` spins the caller's executor until the response is in."""
+
+    def __init__(self, executor: SingleThreadedExecutor, client, future, timeout_s: float, check: bool):
+        self._executor, self._client, self._future = executor, client, future
+        self._deadline = time.monotonic() + timeout_s
+        self._timeout_s, self._check = timeout_s, check
+
+    def result(self):
+        """The response; raise PeerUnavailable (no answer in time) or RemoteError (non-OK status)."""
+        client, future = self._client, self._future
+        while not future.done():
+            if time.monotonic() > self._deadline:
+                client.remove_pending_request(future)
+                raise PeerUnavailable(f"service {client.srv_name} did not answer within {self._timeout_s:.0f} s")
+            self._executor.spin_once(timeout_sec=0.1)
+        response = future.result()
+        if response is None:
+            raise PeerUnavailable(f"service {client.srv_name} returned no response")
+        status = getattr(response, "status", None)
+        if self._check and status is not None and status.code != 0:
+            raise RemoteError(client.srv_name, status)
+        return response
+
+
 class ServiceCaller:
     def __init__(self, name: str, *, namespace: str = "", context=None, timeout_s: float = 30.0):
         # use_global_arguments=False: a process-wide `-r __ns:=...` remap (ros2 run, launch) must
@@ -47,26 +72,18 @@ class ServiceCaller:
                 raise PeerUnavailable(f"service {client.srv_name} is not available")
             self.executor.spin_once(timeout_sec=0.05)
 
-    def call(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True):
-        """Call and return the response; raise PeerUnavailable / RemoteError on failure."""
+    def send(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True) -> PendingCall:
+        """Send a request now; ``.result()`` of the returned call waits for the response."""
         client = self.client(srv_type, name)
         if name not in self._ready:  # (a graph query: only until the service was seen once)
             self.wait_for(srv_type, name, timeout_s)
             self._ready.add(name)
-        future = client.call_async(request)
-        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
-        while not future.done():
-            if time.monotonic() > deadline:
-                client.remove_pending_request(future)
-                raise PeerUnavailable(f"service {client.srv_name} did not answer within {self.timeout_s:.0f} s")
-            self.executor.spin_once(timeout_sec=0.1)
-        response = future.result()
-        if response is None:
-            raise PeerUnavailable(f"service {client.srv_name} returned no response")
-        status = getattr(response, "status", None)
-        if check and status is not None and status.code != 0:
-            raise RemoteError(client.srv_name, status)
-        return response
+        timeout = self.timeout_s if timeout_s is None else timeout_s
+        return PendingCall(self.executor, client, client.call_async(request), timeout, check)
+
+    def call(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True):
+        """Call and return the response; raise PeerUnavailable / RemoteError on failure."""
+        return self.send(srv_type, name, request, timeout_s=timeout_s, check=check).result()
 
     def destroy(self) -> None:
         self.executor.remove_node(self.node)

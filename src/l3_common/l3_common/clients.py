@@ -1,12 +1,14 @@
 """Peers as if they were in-process cores: a simulator and a case base over services.
 
-``SimClient`` implements the ``l3_sim.core.domain`` interface (reset/step, names, bounds);
+``SimClient`` implements the ``l3_sim.core.domain`` interface (reset/step, names, bounds), and
+``step_async``, with which the lockstep runner overlaps its weight updates with the remote step;
 ``CaseRetriever`` is a callable returning a retrieval like ``l3_casebase.core.retrieve``.
 Both speak one batched request per call (N trials / N problems).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -66,18 +68,26 @@ class SimClient:
         return _Reset(rows(response.states, self.dimension, "states", count=self.num_trials))
 
     def step(self, actions: np.ndarray) -> _Step:
+        return self.step_async(actions)()
+
+    def step_async(self, actions: np.ndarray) -> Callable[[], _Step]:
+        """Send the step now; the returned callable waits for and checks its result."""
         if not self._configured:
             raise RuntimeError("SimClient.step before reset")
-        request = StepDomain.Request(actions=int32s(actions))
-        r = self.caller.call(StepDomain, self.prefix + "step", request)
-        d, n = self.dimension, self.num_trials
-        return _Step(
-            rows(r.states, d, "states", count=n),
-            rows(r.final_states, d, "final_states", count=n),
-            np.asarray(r.rewards),
-            np.asarray(r.terminated, dtype=bool),
-            np.asarray(r.truncated, dtype=bool),
-        )
+        pending = self.caller.send(StepDomain, self.prefix + "step", StepDomain.Request(actions=int32s(actions)))
+
+        def result() -> _Step:
+            r = pending.result()
+            d, n = self.dimension, self.num_trials
+            return _Step(
+                rows(r.states, d, "states", count=n),
+                rows(r.final_states, d, "final_states", count=n),
+                np.asarray(r.rewards),
+                np.asarray(r.terminated, dtype=bool),
+                np.asarray(r.truncated, dtype=bool),
+            )
+
+        return result
 
 
 @dataclass(frozen=True)

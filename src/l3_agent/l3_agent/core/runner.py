@@ -20,9 +20,22 @@ from l3_agent.core.td import TDAgent
 
 
 class Environment(Protocol):
+    """``l3_sim.core.domain``'s reset/step. A remote environment may also offer
+    ``step_async(actions)``: send the step and return a callable that waits for its result."""
+
     def reset(self, seed: int | None = None): ...
 
     def step(self, actions: np.ndarray): ...
+
+
+def _step(env: Environment, actions: np.ndarray, meanwhile: Callable[[], None]):
+    """``env.step(actions)``; while a remote environment computes it, ``meanwhile`` runs."""
+    begin = getattr(env, "step_async", None)
+    if begin is None:
+        return env.step(actions)
+    finish = begin(actions)
+    meanwhile()
+    return finish()
 
 
 @dataclass
@@ -95,15 +108,15 @@ def run_learning(
         active = episode < episodes
         if not active.any() or (should_stop is not None and should_stop()):
             break
-        result = env.step(np.where(active, agent.actions, -1))
+        # the weight updates of the last transitions (deferred below) overlap a remote step
+        result = _step(env, np.where(active, agent.actions, -1), agent.apply_updates)
         final = np.asarray(result.final_states)
         terminated = np.asarray(result.terminated, dtype=bool)
         ended = active & (terminated | np.asarray(result.truncated, dtype=bool))
         total += np.where(active, result.rewards, 0.0)
         length += active
-        agent.step(
-            active, result.rewards, terminated, final, mask_for(final, active & ~terminated), kind, sched.xi, sched.eta
-        )
+        agent.step(active, result.rewards, terminated, final, mask_for(final, active & ~terminated), kind, sched.xi,
+                   sched.eta, defer_update=True)  # fmt: skip
         if not ended.any():
             continue
         rows = np.flatnonzero(ended)

@@ -243,9 +243,10 @@ def start_trial(i, state, mask, kind, eta, xi, epsilon, coder, lr, rows):
 
 
 @njit(cache=True, inline="always")
-def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows):
-    """One transition of trial i (steps 1-4 of the module docstring; ``rows = trial_rows(lr, i)``);
-    sets its next action."""
+def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows):
+    """Steps 1-3 of one transition of trial i (``rows = trial_rows(lr, i)``): traces, delta,
+    Q(s', .) and the next action (set in ``lr.actions``). Returns ``(delta, cut)`` for
+    ``update_trial``; the weights are not touched, so a' is known before the update runs."""
     theta, fe, q, nz, val, inv = rows
     count, floor = lr.nnz[i], lr.floor[i]
     num_actions, n_til = fe.shape[0], coder.num_tilings
@@ -280,13 +281,48 @@ def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, co
         qmax = _qmax(i, lr.q)
         greedy = q[nxt] == qmax
         delta += rule.gamma * (q[nxt] if rule.bootstrap == 0 else qmax)
-    count = _update_and_decay(rule.alpha_per_tile * delta, rule.gamma * rule.lam, floor, count, theta, nz, val, inv)
-    if rule.watkins and not greedy:
+    lr.nnz[i], lr.floor[i], lr.actions[i] = count, floor, nxt
+    return delta, rule.watkins and not greedy
+
+
+@njit(cache=True, inline="always")
+def update_trial(i, delta, cut, rule, lr, rows):
+    """Step 4 of trial i's transition (``observe_trial`` gave ``delta`` and ``cut``): the weight
+    update with the next step's trace decay, the Watkins cut, and Q(s', a') re-read."""
+    theta, fe, q, nz, val, inv = rows
+    count = _update_and_decay(rule.alpha_per_tile * delta, rule.gamma * rule.lam, lr.floor[i], lr.nnz[i], theta, nz,
+                              val, inv)  # fmt: skip
+    if cut:
         count = _clear(count, nz, inv)
     # the next step reads Q(s', a') alone (its delta); the other actions' values are recomputed
     # at s'' before anything reads them
+    nxt = lr.actions[i]
     q[nxt] = _q_action(theta, fe, nxt)
-    lr.nnz[i], lr.floor[i], lr.actions[i] = count, floor, nxt
+    lr.nnz[i] = count
+
+
+@njit(cache=True, inline="always")
+def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows):
+    """One transition of trial i (steps 1-4 of the module docstring; ``rows = trial_rows(lr, i)``);
+    sets its next action."""
+    delta, cut = observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows)
+    update_trial(i, delta, cut, rule, lr, rows)
+
+
+class Deferred(NamedTuple):
+    """Per trial: a transition observed whose update (step 4) has not run yet."""
+
+    pending: np.ndarray  # (N,) bool
+    delta: np.ndarray  # (N,)
+    cut: np.ndarray  # (N,) bool: Watkins cut due
+
+
+@njit(cache=True, inline="always")
+def _settle(i, rule, lr, rows, later):
+    """Run trial i's deferred update, if any (before anything reads its weights or traces)."""
+    if later.pending[i]:
+        update_trial(i, later.delta[i], later.cut[i], rule, lr, rows)
+        later.pending[i] = False
 
 
 # The lockstep kernels run without reference counting like the engine's trial loop
@@ -294,18 +330,32 @@ def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, co
 
 
 @njit(cache=True, _nrt=False)
-def _start_kernel(which, states, mask, kind, eta, xi, epsilon, coder, lr):
+def _start_kernel(which, states, mask, kind, eta, xi, epsilon, rule, coder, lr, later):
     for i in range(which.shape[0]):
         if which[i]:
-            start_trial(i, states[i], mask, kind, eta, xi, epsilon, coder, lr, trial_rows(lr, i))
+            rows = trial_rows(lr, i)
+            _settle(i, rule, lr, rows, later)
+            start_trial(i, states[i], mask, kind, eta, xi, epsilon, coder, lr, rows)
 
 
 @njit(cache=True, _nrt=False)
-def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, rule, coder, lr):
+def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, rule, coder, lr, later, defer):
     for i in range(active.shape[0]):
         if active[i]:
-            learn_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, rule, coder, lr,
-                        trial_rows(lr, i))  # fmt: skip
+            rows = trial_rows(lr, i)
+            _settle(i, rule, lr, rows, later)
+            delta, cut = observe_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, rule, coder,
+                                       lr, rows)  # fmt: skip
+            if defer:
+                later.pending[i], later.delta[i], later.cut[i] = True, delta, cut
+            else:
+                update_trial(i, delta, cut, rule, lr, rows)
+
+
+@njit(cache=True, _nrt=False)
+def _settle_kernel(rule, lr, later):
+    for i in range(later.pending.shape[0]):
+        _settle(i, rule, lr, trial_rows(lr, i), later)
 
 
 @njit(cache=True)
@@ -338,7 +388,7 @@ class TDAgent:
         noise = settings.initial_weight_noise
         rng = np.random.default_rng(seed)
         theta = rng.uniform(-noise, noise, (n, m)) if noise > 0 else np.zeros((n, m))
-        self.learners = Learners(
+        self._learners = Learners(
             theta=theta.astype(settings.weight_dtype),
             feats=np.zeros((n, a, t), dtype=np.uint32),  # unsigned: no negative-index wraparound
             q=np.zeros((n, a), dtype=settings.weight_dtype),
@@ -351,6 +401,13 @@ class TDAgent:
             rng=seed_streams(seed, n),
             overrides=np.zeros(n, dtype=np.int64),
         )
+        self._later = Deferred(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n, dtype=np.bool_))
+
+    @property
+    def learners(self) -> Learners:
+        """The learner arrays, every deferred update applied."""
+        self.apply_updates()
+        return self._learners
 
     @property
     def theta(self) -> np.ndarray:
@@ -358,11 +415,17 @@ class TDAgent:
 
     @property
     def actions(self) -> np.ndarray:
-        return self.learners.actions
+        """The action each trial takes next (known before a deferred update runs)."""
+        return self._learners.actions
 
     @property
     def overrides(self) -> np.ndarray:
-        return self.learners.overrides
+        return self._learners.overrides
+
+    def apply_updates(self) -> None:
+        """Run the weight updates that ``step(..., defer_update=True)`` left pending."""
+        if self._later.pending.any():
+            _settle_kernel(self.rule, self._learners, self._later)
 
     def check_states(self, states: np.ndarray) -> np.ndarray:
         states = np.ascontiguousarray(states, dtype=np.float64)
@@ -391,8 +454,10 @@ class TDAgent:
             eta,
             xi,
             self.rule.epsilon,
+            self.rule,
             self.coder,
-            self.learners,
+            self._learners,
+            self._later,
         )
         return self.actions.copy()
 
@@ -406,8 +471,16 @@ class TDAgent:
         kind: str,
         xi: np.ndarray,
         eta: np.ndarray,
+        *,
+        defer_update: bool = False,
     ) -> np.ndarray:
-        """Learn from one transition per active trial and return the next actions."""
+        """Learn from one transition per active trial and return the next actions.
+
+        The next actions depend on the weights before this transition's update (step 4), so
+        with ``defer_update`` that update waits: for ``apply_updates()``, or the trial's next
+        ``step``/``start``, or any read of the weights. A caller runs it while the environment
+        computes the step it just asked for; every result is the same as without.
+        """
         _step_kernel(
             np.asarray(active, dtype=np.bool_),
             np.asarray(rewards, dtype=np.float64),
@@ -419,7 +492,9 @@ class TDAgent:
             xi,
             self.rule,
             self.coder,
-            self.learners,
+            self._learners,
+            self._later,
+            defer_update,
         )
         return self.actions.copy()
 
