@@ -3,7 +3,10 @@
     make bench                       # everything, writes bench/latest.json
     python bench/bench.py --quick    # 100 target episodes instead of 1000 (about a minute)
 
-Figures, all measured in this one run:
+Figures, all measured in this one run (this machine's speed drifts by tens of per cent within
+minutes, so the short figures are best-of or median-of several runs, each named below):
+  * one MC3D SARSA(lambda) trial on one core: the engine beside a C++ build of the same learner
+    (``bench/cpp``), in turns, best of 3 each;
   * the Table-2 experiment in-process (SARSA(lambda), HA-SARSA(lambda), L3-SARSA(lambda),
     30 trials x 1000 episodes, stage 1 and 2 included) -> wall time, agent-steps/s per learner,
     peak RSS;
@@ -11,8 +14,8 @@ Figures, all measured in this one run:
     the raw rclpy publish->reply round-trip rate between two processes (``bench/echo.py``),
     in alternating rounds (the median round's ratio is reported, see ``graph``);
   * case-query latency p50/p99 in-process at 500 .. 10^6 cases (Eq. 11, two projections), and
-    over the case-base service beside an empty call;
-  * Hebbian mapping time for 100 000 iterations.
+    over the case-base service beside an empty call (in turns, p50 of each);
+  * Hebbian mapping time for 100 000 iterations (best of 5).
 """
 
 from __future__ import annotations
@@ -65,29 +68,40 @@ def table2(episodes: int) -> dict:
     return out
 
 
-def side_by_side(episodes: int) -> dict:
-    """One trial of MC3D SARSA(λ) on one core: ``bench/cpp/sarsa_mc3d.cpp`` (g++ -O2) vs the engine."""
+def side_by_side(episodes: int, repeats: int = 3) -> dict:
+    """One trial of MC3D SARSA(λ) on one core: ``bench/cpp/sarsa_mc3d.cpp`` (g++ -O2) vs the engine.
+
+    The two run in turns, ``repeats`` times each, and each reports its best run (the one least
+    disturbed by whatever else the machine was doing).
+    """
     import shutil
 
     from l3_bringup.engine import execute_batch
     from l3_sim.core import make_domain
 
-    out: dict = {}
-    if shutil.which("g++"):
-        with tempfile.TemporaryDirectory() as tmp:
-            exe = Path(tmp) / "sarsa_mc3d"
-            subprocess.run(["g++", "-O2", "-o", str(exe), str(HERE / "cpp" / "sarsa_mc3d.cpp")], check=True)
-            steps, seconds = subprocess.run([str(exe), str(episodes)], capture_output=True, text=True,
-                                            check=True).stdout.split()  # fmt: skip
-            out["cpp_steps_per_s"] = int(steps) / float(seconds)
     exp = Experiment(load_experiment("mountain_car"))
     job = replace(exp.target_job("SARSA(λ)"), trials=1, episodes=episodes)
     execute_batch(replace(job, episodes=2), make_domain(job.domain, 1, job.seed, **job.domain_options), threads=1)
-    t0 = time.perf_counter()
-    result = execute_batch(job, make_domain(job.domain, 1, job.seed, **job.domain_options), threads=1)
-    out["engine_steps_per_s"] = float(result.curves.steps.sum()) / (time.perf_counter() - t0)
+
+    def engine() -> float:
+        t0 = time.perf_counter()
+        result = execute_batch(job, make_domain(job.domain, 1, job.seed, **job.domain_options), threads=1)
+        return float(result.curves.steps.sum()) / (time.perf_counter() - t0)
+
+    runs: dict[str, list[float]] = {"engine_steps_per_s": [], "cpp_steps_per_s": []}
+    with tempfile.TemporaryDirectory() as tmp:
+        exe = Path(tmp) / "sarsa_mc3d"
+        if shutil.which("g++"):
+            subprocess.run(["g++", "-O2", "-o", str(exe), str(HERE / "cpp" / "sarsa_mc3d.cpp")], check=True)
+        for _ in range(repeats):
+            runs["engine_steps_per_s"].append(engine())
+            if exe.exists():
+                steps, seconds = subprocess.run([str(exe), str(episodes)], capture_output=True, text=True,
+                                                check=True).stdout.split()  # fmt: skip
+                runs["cpp_steps_per_s"].append(int(steps) / float(seconds))
+    out = {key: max(values) for key, values in runs.items() if values}
     log(f"one trial, one core: engine {out['engine_steps_per_s'] / 1e3:.0f} k steps/s, "
-        f"C++ {out.get('cpp_steps_per_s', float('nan')) / 1e3:.0f} k steps/s")  # fmt: skip
+        f"C++ {out.get('cpp_steps_per_s', float('nan')) / 1e3:.0f} k steps/s (best of {repeats})")  # fmt: skip
     return out
 
 
@@ -114,13 +128,17 @@ def case_queries(sizes: list[int], repeats: int) -> dict:
     return out
 
 
-def mapping_time() -> float:
+def mapping_time(repeats: int = 5) -> float:
+    """Seconds for the 100 000-iteration Hebbian mapping, best of ``repeats`` after a warm-up."""
     exp = Experiment(load_experiment("mountain_car"))
     s = dict(exp.settings["mapping"], iterations=100_000)
     inprocess.run_mapping(s, "mountain_car_2d", "mountain_car_3d", 0)  # warm-up
-    t0 = time.perf_counter()
-    inprocess.run_mapping(s, "mountain_car_2d", "mountain_car_3d", 0)
-    return time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        inprocess.run_mapping(s, "mountain_car_2d", "mountain_car_3d", 0)
+        times.append(time.perf_counter() - t0)
+    return min(times)
 
 
 def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:

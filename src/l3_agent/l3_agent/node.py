@@ -2,8 +2,9 @@
 
 A START request carries one learning job (YAML: ``experiment``, ``stage`` source|target,
 ``job``: the LearningJob settings). The job runs in a worker thread with its own client
-node: every lockstep tick is one ``step`` call to the stage's simulator (N trials at once)
-and, for CB-HARL, one batched ``query`` to the case base. A source job ends by sampling the
+node: every lockstep tick is one ``step`` call to the stage's simulator (N trials at once;
+the learners' weight updates run while it is out) and, for CB-HARL, one batched ``query`` to
+the case base. A source job ends by sampling the
 learned Q and calling the case base's ``build`` for each requested construction. Results
 (per-trial episode returns) are returned by STATUS once the job is done.
 

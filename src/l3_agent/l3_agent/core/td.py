@@ -16,6 +16,10 @@ One decision step of trial ``i`` (Sutton's MountainCar order; paper Eqs. 1-3):
 4. ``theta += (alpha / num_tilings) delta e``; Watkins Q(lambda) then cuts all traces if
    ``a'`` was not greedy in ``Q``. Truncated episodes (step cap) bootstrap like any other step.
 
+``observe_trial`` runs steps 1-3, ``update_trial`` step 4 (``learn_trial`` both). a' depends
+only on the weights before step 4, so the lockstep runner sends a' to a remote simulator
+first and updates while the simulator computes (``TDAgent.step(..., defer_update=True)``).
+
 The heuristic ``H`` arrives as a boolean mask of favoured actions per trial and a kind:
 ``advantage`` (Eq. 4 / 12 / 15: ``H = max_b Q - Q(a) + eta`` on favoured actions) or
 ``constant`` (Eq. 13: ``H = eta``).
