@@ -172,9 +172,8 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
             job = replace(job, episodes=ticks_episodes, domain_options={**job.domain_options, "max_steps": max_steps})
             floors = [floor()]
             for k in range(rounds):
-                t0 = time.perf_counter()
-                result = client.run_job(f"bench-{k}", "target", job, poll_s=0.05)
-                dt = time.perf_counter() - t0
+                result = client.run_job(f"bench-{k}", "target", job)
+                dt = result["learning_s"]  # the agent's own clock: no polling delay in it
                 floors.append(floor())
                 ticks = int(np.asarray(result["curves"]["steps"]).sum(axis=1).max())
                 mean_floor = (floors[-2] + floors[-1]) / 2

@@ -6,7 +6,8 @@ node: every lockstep tick is one ``step`` call to the stage's simulator (N trial
 the learners' weight updates run while it is out) and, for CB-HARL, one batched ``query`` to
 the case base. A source job ends by sampling the
 learned Q and calling the case base's ``build`` for each requested construction. Results
-(per-trial episode returns) are returned by STATUS once the job is done.
+(per-trial episode curves, the learning loop's wall time ``learning_s``, the case bases built)
+are returned by STATUS once the job is done.
 
 Services (relative to the node's namespace):
     control (l3_msgs/srv/ExperimentControl): START a job, CANCEL it, or poll its STATUS.
@@ -143,6 +144,7 @@ class AgentNode(Node):
                 threshold=h.threshold,
                 projections=None if h.projections is None else np.asarray(h.projections),
             )
+        started = time.perf_counter()
         result = execute(
             job,
             env,
@@ -151,6 +153,7 @@ class AgentNode(Node):
             on_episodes=self._on_episodes,
             should_stop=self._cancel.is_set,
         )
+        learning_s = time.perf_counter() - started
         built = []
         for build, states, values in result.case_samples:
             reply = caller.call(
@@ -160,6 +163,7 @@ class AgentNode(Node):
         return {
             "label": job.label,
             "curves": result.curves.to_dict(),
+            "learning_s": learning_s,
             "case_bases": built,
             "mapping": None if mapping is None else [int(v) for v in mapping],
         }

@@ -405,6 +405,7 @@ class TDAgent:
             rng=seed_streams(seed, n),
             overrides=np.zeros(n, dtype=np.int64),
         )
+        self._no_mask = np.zeros((n, a), dtype=np.bool_)  # (the kernels only read masks)
         self._later = Deferred(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n, dtype=np.bool_))
 
     @property
@@ -443,7 +444,7 @@ class TDAgent:
 
     def _mask(self, mask: np.ndarray | None) -> np.ndarray:
         if mask is None:
-            return np.zeros((self.num_trials, self.spec.num_actions), dtype=np.bool_)
+            return self._no_mask
         return np.ascontiguousarray(mask, dtype=np.bool_)
 
     def start(
