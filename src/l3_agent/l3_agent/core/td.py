@@ -334,12 +334,12 @@ def _settle(i, rule, lr, rows, later):
 
 
 @njit(cache=True, _nrt=False)
-def _start_kernel(which, states, mask, kind, eta, xi, epsilon, rule, coder, lr, later):
+def _start_kernel(which, states, mask, kind, eta, xi, rule, coder, lr, later):
     for i in range(which.shape[0]):
         if which[i]:
             rows = trial_rows(lr, i)
             _settle(i, rule, lr, rows, later)
-            start_trial(i, states[i], mask, kind, eta, xi, epsilon, coder, lr, rows)
+            start_trial(i, states[i], mask, kind, eta, xi, rule.epsilon, coder, lr, rows)
 
 
 @njit(cache=True, _nrt=False)
@@ -458,7 +458,6 @@ class TDAgent:
             HEURISTIC_KINDS.index(kind),
             eta,
             xi,
-            self.rule.epsilon,
             self.rule,
             self.coder,
             self._learners,
