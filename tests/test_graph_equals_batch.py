@@ -57,7 +57,7 @@ def test_graph_equals_batch(l3_graph, ros_context):
         graph_source = client.run_job(exp.name, "source", source_job)
         batch_source = inprocess.run_source(source_job, "mountain_car_2d", progress=False)
         np.testing.assert_array_equal(curves_of(graph_source).returns, batch_source.curves.returns)
-        assert 0 < graph_source["learning_s"] < 600  # the agent's own clock around the learning loop
+        assert 0 < graph_source["learning_s"] < 600  # the agent's own clock around the job's learning
 
         name = exp.case_base_name("argmax")
         assert graph_source["case_bases"] == [name]

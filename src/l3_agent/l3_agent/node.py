@@ -6,8 +6,8 @@ node: every lockstep tick is one ``step`` call to the stage's simulator (N trial
 the learners' weight updates run while it is out) and, for CB-HARL, one batched ``query`` to
 the case base. A source job ends by sampling the
 learned Q and calling the case base's ``build`` for each requested construction. Results
-(per-trial episode curves, the learning loop's wall time ``learning_s``, the case bases built)
-are returned by STATUS once the job is done.
+(per-trial episode curves; ``learning_s``, the wall time of the job's learning, and for a
+source job its Q sampling; the case bases built) are returned by STATUS once the job is done.
 
 Services (relative to the node's namespace):
     control (l3_msgs/srv/ExperimentControl): START a job, CANCEL it, or poll its STATUS.
