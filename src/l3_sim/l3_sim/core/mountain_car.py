@@ -182,24 +182,28 @@ class MountainCar:
         """Current states, shape (N, 2 * axes), order (q, q_dot) per axis."""
         return self._state.copy()
 
-    def _draw_start(self, streams, i: int) -> np.ndarray:
-        """One start state (q, q_dot per axis) of trial i (fixed starts draw nothing)."""
-        s, out = self.settings, np.zeros(2 * self.num_axes)
+    def _draw_starts(self, streams, trials: np.ndarray) -> np.ndarray:
+        """Start states (q, q_dot per axis) of ``trials``, one draw from each one's stream.
+
+        Fixed starts draw nothing and are written for all rows at once.
+        """
+        s, out = self.settings, np.zeros((len(trials), 2 * self.num_axes))
         if s.start == "fixed":
-            out[0::2] = s.start_position
+            out[:, 0::2] = s.start_position
             return out
-        rng = streams[i]
-        if s.start == "uniform":
-            out[0::2] = rng.uniform(s.position_min, s.position_max, self.num_axes)
-            out[1::2] = rng.uniform(-s.velocity_max, s.velocity_max, self.num_axes)
-        else:  # gym
-            out[0::2] = rng.uniform(-0.6, -0.4, self.num_axes)
+        for row, i in enumerate(trials):
+            rng = streams[i]
+            if s.start == "uniform":
+                out[row, 0::2] = rng.uniform(s.position_min, s.position_max, self.num_axes)
+                out[row, 1::2] = rng.uniform(-s.velocity_max, s.velocity_max, self.num_axes)
+            else:  # gym
+                out[row, 0::2] = rng.uniform(-0.6, -0.4, self.num_axes)
         return out
 
     def _start(self, which: np.ndarray) -> None:
-        for i in np.flatnonzero(which):
-            self._state[i] = self._draw_start(self._streams, i)
-        self._steps[which] = 0
+        trials = np.flatnonzero(which)
+        self._state[trials] = self._draw_starts(self._streams, trials)
+        self._steps[trials] = 0
 
     def kernel(self, episodes: int) -> DomainKernel:
         """This domain for the batch engine: physics id, parameters and every episode's start.
@@ -208,7 +212,8 @@ class MountainCar:
         ``reset`` followed by ``episodes`` episodes of ``step`` would draw them.
         """
         streams = trial_streams(self.seed, self.num_trials)
-        starts = np.array([[self._draw_start(streams, i) for _ in range(episodes)] for i in range(self.num_trials)])
+        every_trial = np.arange(self.num_trials)
+        starts = np.stack([self._draw_starts(streams, every_trial) for _ in range(episodes)], axis=1)
         return DomainKernel(KERNEL_ID, self._params, self.push, self.settings.max_steps, starts)
 
     def step(self, actions: np.ndarray) -> StepResult:
