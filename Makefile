@@ -34,10 +34,10 @@ bench: build
 	$(ENV) && python bench/bench.py
 
 lint: .venv/.installed
-	$(ENV) && ruff check src tests tools && ruff format --check src tests tools
+	$(ENV) && ruff check src tests tools bench && ruff format --check src tests tools bench
 
 format: .venv/.installed
-	$(ENV) && ruff format src tests tools && ruff check --fix src tests tools
+	$(ENV) && ruff format src tests tools bench && ruff check --fix src tests tools bench
 
 clean:
 	rm -rf build install log

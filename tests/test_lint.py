@@ -16,5 +16,5 @@ def test_ruff(args):
     ruff = shutil.which("ruff")
     if ruff is None:
         pytest.fail("ruff is not installed (it is pinned in requirements.txt)")
-    result = subprocess.run([ruff, *args, "src", "tests", "tools"], cwd=ROOT, capture_output=True, text=True)
+    result = subprocess.run([ruff, *args, "src", "tests", "tools", "bench"], cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout + result.stderr
