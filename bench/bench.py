@@ -154,10 +154,17 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
     from l3_casebase.conversions import case_messages
     from l3_msgs.srv import DescribeCaseBase, InsertCases, QueryCases
 
-    def floor() -> float:
-        run = subprocess.run([sys.executable, str(HERE / "echo.py"), "--trials", "30", "--seconds", "3"],
-                             capture_output=True, text=True, check=True, timeout=120)  # fmt: skip
-        return float(json.loads(run.stdout.strip().splitlines()[-1])["roundtrips_per_s"])
+    def floor(attempts: int = 3) -> float:
+        """One 3-s echo run; a failed run (a lost echo, a hang) is logged and run again."""
+        for attempt in range(1, attempts + 1):
+            try:
+                run = subprocess.run([sys.executable, str(HERE / "echo.py"), "--trials", "30", "--seconds", "3"],
+                                     capture_output=True, text=True, check=True, timeout=60)  # fmt: skip
+                return float(json.loads(run.stdout.strip().splitlines()[-1])["roundtrips_per_s"])
+            except (subprocess.SubprocessError, ValueError, IndexError, KeyError) as exc:
+                detail = (getattr(exc, "stderr", "") or "").strip().splitlines()[-1:]
+                log(f"floor run {attempt}/{attempts} failed: {exc}{': ' + detail[0] if detail else ''}")
+        raise RuntimeError(f"the DDS floor could not be measured in {attempts} runs")
 
     rclpy.init()
     out: dict = {"rounds": []}

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import time
@@ -17,8 +18,10 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from l3_common.lifecycle import spin_until_shutdown
 from l3_msgs.msg import BatchState
 
+ECHO_TIMEOUT_S = 5.0  # one round trip takes < 1 ms; a lost echo must not hang the bench
 QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 
 
@@ -27,10 +30,15 @@ def child() -> None:
     node = rclpy.create_node("bench_echo", start_parameter_services=False, enable_rosout=False)
     pub = node.create_publisher(BatchState, "pong", QOS)
     node.create_subscription(BatchState, "ping", pub.publish, QOS)
+    parent_pid = os.getppid()
+
+    def orphaned() -> None:  # the parent was killed (a bench timeout): do not outlive it
+        if os.getppid() != parent_pid:
+            rclpy.try_shutdown()
+
+    node.create_timer(1.0, orphaned)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, rclpy.executors.ExternalShutdownException):
-        pass
+        spin_until_shutdown(node)
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
@@ -58,8 +66,11 @@ def parent(trials: int, seconds: float) -> float:
         while time.perf_counter() - t0 < seconds:
             got.clear()
             pub.publish(msg)
+            deadline = time.monotonic() + ECHO_TIMEOUT_S
             while not got:
-                executor.spin_once(timeout_sec=1.0)
+                if time.monotonic() > deadline:
+                    raise RuntimeError(f"no echo within {ECHO_TIMEOUT_S:.0f} s after {count} round trips")
+                executor.spin_once(timeout_sec=0.1)
             count += 1
         return count / (time.perf_counter() - t0)
     finally:
