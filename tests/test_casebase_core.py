@@ -80,6 +80,11 @@ def test_retrieval_equals_brute_force(similarity, threshold):
     assert got.projection_index.tolist() == [k for _, k, _ in expected]
     np.testing.assert_allclose(got.score, [s for _, _, s in expected], rtol=1e-12)
     assert 0 < got.found.sum() < len(problems)  # the threshold matters in this sample
+    assert got.found.tolist() == [i >= 0 for i, _, _ in expected]
+    assert got.action.tolist() == [cb.actions[i] if i >= 0 else -1 for i, _, _ in expected]
+    np.testing.assert_array_equal(
+        got.expected_return, [cb.expected_returns[i] if i >= 0 else np.nan for i, _, _ in expected]
+    )
 
 
 @pytest.mark.parametrize("similarity", ["manhattan", "euclidean", "gaussian"])

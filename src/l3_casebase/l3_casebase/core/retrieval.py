@@ -21,6 +21,7 @@ A problem no case passes for gets ``found = False``, case and projection -1, and
 from __future__ import annotations
 
 import numpy as np
+from numba import njit
 
 from l3_casebase.core.case_base import CaseBase
 from l3_casebase.core.index import METRICS, query_many
@@ -40,6 +41,19 @@ class Retrieval:
         self.expected_return = expected_return
         self.score = score
         self.projection_index = projection_index
+
+
+@njit(cache=True)
+def _read_cases(case, cost, gaussian, actions, returns, found, action, expected_return, score):
+    """Per problem, from the index's best case and its cost: found, the case's action and
+    expected return (-1 and NaN when none passed) and the score (a gaussian cost is the negated
+    similarity; nothing scores 0 there, inf for the distances)."""
+    for i in range(case.shape[0]):
+        c = case[i]
+        found[i] = c >= 0
+        action[i] = actions[c] if c >= 0 else -1
+        expected_return[i] = returns[c] if c >= 0 else np.nan
+        score[i] = (-cost[i] if c >= 0 else 0.0) if gaussian else cost[i]
 
 
 def check_query(case_base: CaseBase, problems, similarity: str, threshold: float, projections) -> tuple:
@@ -85,14 +99,10 @@ def retrieve(
     metric = METRICS[similarity]
     tree, grid = case_base.tree(), case_base.grid(similarity)
     query_many(tree, grid, problems, projections, metric, float(threshold), case, cost, proj)
-    found = case >= 0
-    safe = np.where(found, case, 0)
-    score = np.where(found, -cost, 0.0) if metric == METRICS["gaussian"] else cost
-    return Retrieval(
-        found=found,
-        case_index=case,
-        action=np.where(found, case_base.actions[safe], -1),
-        expected_return=np.where(found, case_base.expected_returns[safe], np.nan),
-        score=score,
-        projection_index=proj,
-    )
+    found = np.empty(n, dtype=np.bool_)
+    action = np.empty(n, dtype=np.int64)
+    expected_return = np.empty(n)
+    score = np.empty(n)
+    _read_cases(case, cost, metric == METRICS["gaussian"], case_base.actions, case_base.expected_returns, found,
+                action, expected_return, score)  # fmt: skip
+    return Retrieval(found, case, action, expected_return, score, proj)
