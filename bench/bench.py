@@ -47,6 +47,9 @@ TARGETS = {
     "graph_tick_ratio": (">=", 0.5),
     "mapping_100k_s": ("<=", 0.03),
     "peak_rss_mib": ("<", 1024.0),
+    "case_query_p50_us_500": ("<=", 20.0),
+    "case_query_p50_us_1000000": ("<=", 200.0),
+    "service_query_over_empty": ("<=", 2.0),
 }
 AUTHORS_CPP_STEPS_PER_S = {"sarsa": 420e3, "l3": 305e3}  # issue 5, g++ -O2, one core (not run here)
 
@@ -295,10 +298,16 @@ def main(argv: list[str] | None = None) -> int:
         ("peak RSS MiB", t2["peak_rss_mib"], "peak_rss_mib"),
         ("Hebbian mapping 100k iterations s", map_s, "mapping_100k_s"),
     ]
+    for m in ("500", "1000000"):
+        if m in queries:
+            rows.append((f"case query p50 us at {int(m):,} cases", queries[m]["p50_us"], f"case_query_p50_us_{m}"))
     if g:
         rows.append(("graph ticks/s over raw round trips/s", doc["ratios"]["graph_tick_ratio"], "graph_tick_ratio"))
-    for text, value, key in rows:
-        print(f"{text:<58} {value:>14,.3f}   {check(key, value)}")
+        rows.append(("case query over the service / empty call, p50", doc["ratios"]["service_query_over_empty"],
+                     "service_query_over_empty"))  # fmt: skip
+    verdicts = [(text, value, check(key, value)) for text, value, key in rows]
+    for text, value, verdict in verdicts:
+        print(f"{text:<58} {value:>14,.3f}   {verdict}")
     for m, q in queries.items():
         print(f"{'case query p50 / p99 us at ' + m + ' cases':<58} {q['p50_us']:>7.1f} / {q['p99_us']:.1f}")
     if g:
@@ -314,6 +323,11 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['sarsa_30_trials_vs_cpp_one_core']:.2f}")  # fmt: skip
     print(f"ratio to the authors' C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run here): "
           f"{r['sarsa_vs_authors_cpp_figure']:.2f}x, {r['l3_vs_authors_cpp_figure']:.2f}x")  # fmt: skip
+    missed = [text for text, _, verdict in verdicts if verdict.startswith("MISSES")]
+    print(
+        f"targets: {len(verdicts) - len(missed)} of {len(verdicts)} met"
+        + (f"; missed: {'; '.join(missed)}" if missed else "")
+    )
     print(f"wrote {args.out}")
     return 0
 
