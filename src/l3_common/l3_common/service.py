@@ -26,10 +26,6 @@ class RemoteError(RuntimeError):
         self.code = status.code
 
 
-def ok(message: str = "") -> Status:
-    return Status(code=Status.OK, message=message)
-
-
 def _code_for(exc: BaseException) -> int:
     if isinstance(exc, PeerUnavailable):
         return Status.UNAVAILABLE
@@ -51,10 +47,7 @@ def guarded(node, name: str):
         @functools.wraps(callback)
         def serve(request, response):
             try:
-                response = callback(request, response)
-                if not response.status.message and response.status.code == Status.OK:
-                    response.status = ok()
-                return response
+                return callback(request, response)  # (a response's default status is OK)
             except Exception as exc:
                 message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
                 response.status = Status(code=_code_for(exc), message=f"{name}: {message}")

@@ -97,8 +97,8 @@ class SimNode(Node):
         response.states = flat(result.states)
         response.final_states = flat(result.final_states)
         response.rewards = flat(result.rewards)
-        response.terminated = [bool(v) for v in result.terminated]
-        response.truncated = [bool(v) for v in result.truncated]
+        response.terminated = np.asarray(result.terminated, dtype=bool).tolist()
+        response.truncated = np.asarray(result.truncated, dtype=bool).tolist()
         return response
 
     def _emit(self, states: np.ndarray) -> None:
