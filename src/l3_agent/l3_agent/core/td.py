@@ -211,7 +211,7 @@ class Learners(NamedTuple):
     actions: np.ndarray  # (N,) action chosen for the current state
     nz: np.ndarray  # (N, max_traces) traced tiles
     val: np.ndarray  # (N, max_traces) their trace values
-    inv: np.ndarray  # (N, memory) tile -> position in nz, or -1
+    inv: np.ndarray  # (N, memory) tile -> position in nz, or -1 (int16 while max_traces fits: half the memory)
     nnz: np.ndarray  # (N,) number of traces
     floor: np.ndarray  # (N,) trace floor (raised when the list is full)
     rng: np.ndarray  # (N,) xorshift streams
@@ -399,7 +399,7 @@ class TDAgent:
             actions=np.zeros(n, dtype=np.int64),
             nz=np.zeros((n, settings.max_traces), dtype=np.uint32),
             val=np.zeros((n, settings.max_traces)),
-            inv=np.full((n, m), -1, dtype=np.int32),
+            inv=np.full((n, m), -1, dtype=np.int16 if settings.max_traces <= np.iinfo(np.int16).max else np.int32),
             nnz=np.zeros(n, dtype=np.int64),
             floor=np.full(n, settings.trace_floor),
             rng=seed_streams(seed, n),
