@@ -8,8 +8,10 @@ minutes, so the short figures are best-of or median-of several runs, each named 
   * one MC3D SARSA(lambda) trial on one core: the engine beside a C++ build of the same learner
     (``bench/cpp``), in turns, best of 3 each;
   * the Table-2 experiment in-process (SARSA(lambda), HA-SARSA(lambda), L3-SARSA(lambda),
-    30 trials x 1000 episodes, stage 1 and 2 included) -> wall time, agent-steps/s per learner,
-    peak RSS;
+    30 trials x 1000 episodes, stage 1 and 2 included) -> wall time, peak RSS, agent-steps/s
+    per learner; SARSA(lambda) and L3-SARSA(lambda) then run twice more on the same case bases
+    and mapping (their curves must come out identical), and their agent-steps/s are the best
+    of the three runs;
   * the graph's tick rate with 30 trials per tick (agent node stepping the sim node) beside
     the raw rclpy publish->reply round-trip rate between two processes (``bench/echo.py``),
     in alternating rounds (the median round's ratio is reported, see ``graph``);
@@ -58,16 +60,41 @@ def log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def table2(episodes: int) -> dict:
-    """The Table-2 experiment as ``l3 reproduce table2`` runs it, timed by its own stage timings."""
+def table2(episodes: int, reruns: int) -> dict:
+    """The Table-2 experiment as ``l3 reproduce table2`` runs it, timed by its own stage timings.
+
+    Then SARSA(λ) and L3-SARSA(λ) run ``reruns`` more times on the run's case bases and mapping;
+    their agent-steps/s are the best of all runs (the curves must come out identical each time).
+    """
+    from l3_sim.core import make_domain
+
     exp = Experiment(load_experiment("mountain_car", {"target": {"episodes": episodes}}))
     t0 = time.perf_counter()
     outputs = run_inprocess(exp)
     out = {"wall_s": time.perf_counter() - t0, "learners": {}, **outputs.timings}
+    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     for label, curves in outputs.inprocess_curves.items():
         wall, steps = outputs.timings[f"target_learning_s/{label}"], int(curves.steps.sum())
-        out["learners"][label] = {"wall_s": wall, "agent_steps": steps, "steps_per_s": steps / wall}
-    out["peak_rss_mib"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+        out["learners"][label] = {"wall_s": wall, "agent_steps": steps, "steps_per_s": steps / wall,
+                                  "best_steps_per_s": steps / wall}  # fmt: skip
+    s = exp.settings
+    source_actions = make_domain(s["source"]["domain"], 1, 0).action_names
+    mapping = np.array(
+        [source_actions.index(outputs.mapping[t]) for t in make_domain(s["target"]["domain"], 1, 0).action_names]
+    )
+    jobs = [exp.target_job(label) for label in ("SARSA(λ)", "L3-SARSA(λ)")]
+    for k in range(reruns):
+        log(f"SARSA(λ) and L3-SARSA(λ) again ({k + 1}/{reruns}) ...")
+        timings: dict[str, float] = {}
+        again = inprocess.run_targets(jobs, outputs.case_bases, mapping, progress=False, timings=timings)
+        for label, curves in again.items():
+            first = outputs.inprocess_curves[label]
+            if not np.array_equal(curves.returns, first.returns):
+                raise RuntimeError(f"{label}: a rerun gave other episodes than the Table-2 run")
+            entry = out["learners"][label]
+            entry["best_steps_per_s"] = max(
+                entry["best_steps_per_s"], entry["agent_steps"] / timings[f"target_learning_s/{label}"]
+            )
     return out
 
 
@@ -248,11 +275,11 @@ def main(argv: list[str] | None = None) -> int:
     log("case queries ...")
     queries = case_queries(sizes, 500 if args.quick else 2000)
     log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
-    t2 = table2(episodes)
+    t2 = table2(episodes, 1 if args.quick else 2)
     g = {} if args.no_graph else graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
 
-    sarsa = t2["learners"]["SARSA(λ)"]["steps_per_s"]
-    l3 = t2["learners"]["L3-SARSA(λ)"]["steps_per_s"]
+    sarsa = t2["learners"]["SARSA(λ)"]["best_steps_per_s"]
+    l3 = t2["learners"]["L3-SARSA(λ)"]["best_steps_per_s"]
     doc = {
         "machine": {
             "cpus": os.cpu_count(),
