@@ -253,10 +253,9 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
     return out
 
 
-def check(name: str, value: float) -> str:
+def meets(name: str, value: float) -> bool:
     op, target = TARGETS[name]
-    ok = value >= target if op == ">=" else value <= target if op == "<=" else value < target
-    return f"{'meets' if ok else 'MISSES'} target {op} {target:g}"
+    return value >= target if op == ">=" else value <= target if op == "<=" else value < target
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -332,9 +331,10 @@ def main(argv: list[str] | None = None) -> int:
         rows.append(("graph ticks/s over raw round trips/s", doc["ratios"]["graph_tick_ratio"], "graph_tick_ratio"))
         rows.append(("case query over the service / empty call, p50", doc["ratios"]["service_query_over_empty"],
                      "service_query_over_empty"))  # fmt: skip
-    verdicts = [(text, value, check(key, value)) for text, value, key in rows]
-    for text, value, verdict in verdicts:
-        print(f"{text:<58} {value:>14,.3f}   {verdict}")
+    verdicts = [(text, value, key, meets(key, value)) for text, value, key in rows]
+    for text, value, key, ok in verdicts:
+        op, target = TARGETS[key]
+        print(f"{text:<58} {value:>14,.3f}   {'meets' if ok else 'MISSES'} target {op} {target:g}")
     for m, q in queries.items():
         print(f"{'case query p50 / p99 us at ' + m + ' cases':<58} {q['p50_us']:>7.1f} / {q['p99_us']:.1f}")
     if g:
@@ -350,7 +350,7 @@ def main(argv: list[str] | None = None) -> int:
               f"{r['sarsa_30_trials_vs_cpp_one_core']:.2f}")  # fmt: skip
     print(f"ratio to the authors' C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run here): "
           f"{r['sarsa_vs_authors_cpp_figure']:.2f}x, {r['l3_vs_authors_cpp_figure']:.2f}x")  # fmt: skip
-    missed = [text for text, _, verdict in verdicts if verdict.startswith("MISSES")]
+    missed = [text for text, _, _, ok in verdicts if not ok]
     print(
         f"targets: {len(verdicts) - len(missed)} of {len(verdicts)} met"
         + (f"; missed: {'; '.join(missed)}" if missed else "")
