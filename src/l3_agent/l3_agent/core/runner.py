@@ -28,14 +28,18 @@ class Environment(Protocol):
     def step(self, actions: np.ndarray): ...
 
 
-def _step(env: Environment, actions: np.ndarray, meanwhile: Callable[[], None]):
-    """``env.step(actions)``; while a remote environment computes it, ``meanwhile`` runs."""
+def _stepper(env: Environment, meanwhile: Callable[[], None]) -> Callable[[np.ndarray], object]:
+    """``env.step``; for a remote environment (``step_async``), a step during which ``meanwhile`` runs."""
     begin = getattr(env, "step_async", None)
     if begin is None:
-        return env.step(actions)
-    finish = begin(actions)
-    meanwhile()
-    return finish()
+        return env.step
+
+    def step(actions: np.ndarray):
+        finish = begin(actions)
+        meanwhile()
+        return finish()
+
+    return step
 
 
 @dataclass
@@ -98,6 +102,8 @@ def run_learning(
         return out
 
     states = np.asarray(env.reset().states)
+    # the weight updates of the last transitions (deferred below) overlap a remote step
+    step = _stepper(env, agent.apply_updates)
     everyone = np.ones(n, dtype=bool)
     agent.overrides[:] = 0
     agent.start(everyone, states, mask_for(states, everyone), kind, sched.xi, sched.eta)
@@ -108,8 +114,7 @@ def run_learning(
         active = episode < episodes
         if not active.any() or (should_stop is not None and should_stop()):
             break
-        # the weight updates of the last transitions (deferred below) overlap a remote step
-        result = _step(env, np.where(active, agent.actions, -1), agent.apply_updates)
+        result = step(np.where(active, agent.actions, -1))
         final = np.asarray(result.final_states)
         terminated = np.asarray(result.terminated, dtype=bool)
         ended = active & (terminated | np.asarray(result.truncated, dtype=bool))
