@@ -16,32 +16,29 @@ import time
 
 import rclpy
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from l3_common.lifecycle import spin_until_shutdown
+from l3_common.lifecycle import spin_node
 from l3_msgs.msg import BatchState
 
 ECHO_TIMEOUT_S = 5.0  # one round trip takes < 1 ms; a lost echo must not hang the bench
 QOS = QoSProfile(depth=1, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 
 
-def child() -> None:
-    rclpy.init()
-    node = rclpy.create_node("bench_echo", start_parameter_services=False, enable_rosout=False)
-    pub = node.create_publisher(BatchState, "pong", QOS)
-    node.create_subscription(BatchState, "ping", pub.publish, QOS)
-    parent_pid = os.getppid()
+class EchoNode(Node):
+    """Publishes every ``ping`` back on ``pong``; exits when its parent process is gone."""
 
-    def orphaned() -> None:  # the parent was killed (a bench timeout): do not outlive it
-        if os.getppid() != parent_pid:
+    def __init__(self):
+        super().__init__("bench_echo", start_parameter_services=False, enable_rosout=False)
+        pub = self.create_publisher(BatchState, "pong", QOS)
+        self.create_subscription(BatchState, "ping", pub.publish, QOS)
+        self._parent_pid = os.getppid()
+        self.create_timer(1.0, self._exit_if_orphaned)
+
+    def _exit_if_orphaned(self) -> None:  # the parent was killed (a bench timeout): do not outlive it
+        if os.getppid() != self._parent_pid:
             rclpy.try_shutdown()
-
-    node.create_timer(1.0, orphaned)
-    try:
-        spin_until_shutdown(node)
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
 
 
 def parent(trials: int, seconds: float) -> float:
@@ -87,6 +84,6 @@ if __name__ == "__main__":
     parser.add_argument("--seconds", type=float, default=5.0)
     a = parser.parse_args()
     if a.child:
-        child()
+        spin_node(EchoNode)
     else:
         print(json.dumps({"roundtrips_per_s": parent(a.trials, a.seconds), "trials": a.trials}))
