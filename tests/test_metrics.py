@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from l3_bringup.metrics import t_test, time_to_threshold, trailing_mean, transfer_metrics
+from scipy import stats
+
+from l3_bringup.metrics import significant_until, t_test, time_to_threshold, trailing_mean, transfer_metrics
 
 
 def test_trailing_mean_and_time_to_threshold():
@@ -44,3 +46,48 @@ def test_t_test_matches_scipy_and_handles_constant_episodes():
     assert t_abs[0] == 0
     assert t_abs[1] == pytest.approx(abs(stats.ttest_ind(a[:, 1], b[:, 1]).statistic))
     assert critical == pytest.approx(stats.t.ppf(0.995, 58))
+
+
+def test_constant_samples_with_different_means_are_significant():
+    a, b = np.full((30, 3), -5000.0), np.full((30, 3), -5000.0)
+    b[:, 1] = -400.0  # every trial of b at -400, of a at -5000: no variance, surely different
+    t_abs, critical = t_test(a, b)
+    assert t_abs[0] == 0 and t_abs[2] == 0
+    assert t_abs[1] == np.inf > critical
+
+
+def test_significant_until_reads_the_crossover_of_a_known_curve():
+    critical = 2.0
+    t_abs = np.zeros(100)
+    t_abs[:40] = 5.0  # different for episodes 0..39
+    t_abs[70] = t_abs[90] = 9.0  # two late chance crossings
+    assert significant_until(t_abs, critical, window=10) == 39
+    assert significant_until(t_abs, critical, window=25) == 39
+    # a quiet stretch shorter than the window does not end the significant part
+    gap = t_abs.copy()
+    gap[20:28] = 0.0
+    assert significant_until(gap, critical, window=10) == 39
+    assert significant_until(gap, critical, window=5) == 19
+    assert significant_until(np.zeros(50), critical) is None  # never different
+    assert significant_until(np.full(50, 3.0), critical) == 49  # different to the end
+    assert significant_until(np.r_[np.full(40, 3.0), np.zeros(10)], critical, window=25) == 49  # too few left
+    with pytest.raises(ValueError, match="window"):
+        significant_until(t_abs, critical, window=0)
+
+
+def test_significance_is_not_decided_by_late_chance_crossings():
+    """Two learners that differ only in episodes 0-99 of 1000 (the issue's simulation): the
+    horizon lands near 100, not where the last chance crossing happens to fall (~920)."""
+    rng = np.random.default_rng(7)
+    found = []
+    for _ in range(200):
+        a = rng.normal(0.0, 1.0, (30, 1000))
+        b = rng.normal(0.0, 1.0, (30, 1000))
+        b[:, :100] += 2.0
+        m = transfer_metrics({"base": a, "L3": b}, "base")
+        found.append(m["L3"]["significant_until_episode"])
+    found = np.array(found)
+    assert np.median(found) == pytest.approx(99, abs=3)
+    assert (found < 200).mean() >= 0.95
+    assert m["L3"]["significance"]["window"] == 25
+    assert m["L3"]["significance"]["critical_t"] == pytest.approx(stats.t.ppf(0.995, 58))

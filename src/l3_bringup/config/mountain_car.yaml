@@ -74,3 +74,5 @@ metrics:
   asymptote_window: 100
   smoothing_window: 25
   thresholds: [-4000, -3000, -2000, -1000, -400]
+  confidence: 0.99              # per-episode Student t-test (Figs. 4, 9)
+  significance_window: 25       # significant until the episode before the first 25 quiet episodes

@@ -10,7 +10,12 @@ All inputs are per-trial learning curves ``returns`` of shape (trials, episodes)
 * transfer ratio (paper convention): TotalReward(no transfer) / TotalReward(transfer);
 * time to threshold: first 0-based episode whose trailing ``smoothing``-episode moving
   average of the mean curve reaches the threshold (None if never);
-* per-episode two-sample Student t-test (scipy), with the two-sided 99 % critical value.
+* per-episode two-sample Student t-test (scipy), with the two-sided 99 % critical value;
+* significance horizon (what the paper reads off Figs. 4 and 9, "L3 is better than SARSA(λ)
+  until episode 750"): the last episode before the first run of ``window`` consecutive
+  episodes whose |T| all stay at or below the critical value (``significant_until``). Taking
+  the *last* crossing instead lets chance crossings late in a long run decide: at 99 % a
+  1000-episode run of two equal learners crosses about 10 times.
 """
 
 from __future__ import annotations
@@ -44,17 +49,43 @@ def total_reward(returns: np.ndarray) -> float:
 
 
 def t_test(a: np.ndarray, b: np.ndarray, confidence: float = 0.99) -> tuple[np.ndarray, float]:
-    """|T| per episode of two sets of curves and the two-sided critical value.
+    """|T| per episode of two sets of curves (trials, episodes) and the two-sided critical value.
 
-    Episodes where both samples are constant (e.g. every trial capped) give T = 0.
+    T = (mean_a - mean_b) / (s_p sqrt(1/n_a + 1/n_b)) with the pooled standard deviation s_p
+    (Student's two-sample test, scipy). Where both samples are constant (s_p = 0) the test is
+    decided by the means: equal means give |T| = 0 (e.g. every trial capped in both), different
+    means |T| = inf (certainly different).
     """
+    a, b = np.asarray(a, dtype=np.float64), np.asarray(b, dtype=np.float64)
     constant = (a.std(axis=0) == 0) & (b.std(axis=0) == 0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         t, _ = stats.ttest_ind(a, b, axis=0)
-    t = np.where(constant, 0.0, t)
+    differ = a.mean(axis=0) != b.mean(axis=0)
+    t_abs = np.where(constant, np.where(differ, np.inf, 0.0), np.abs(np.nan_to_num(t)))
     df = a.shape[0] + b.shape[0] - 2
-    return np.abs(np.nan_to_num(t)), float(stats.t.ppf(0.5 + confidence / 2, df))
+    return t_abs, float(stats.t.ppf(0.5 + confidence / 2, df))
+
+
+def significant_until(t_abs: np.ndarray, critical: float, window: int = 25) -> int | None:
+    """Last episode of the significant stretch: the episode before the first ``window``
+    consecutive episodes with |T| <= ``critical``.
+
+    None when the run starts with such a quiet stretch (no difference at the start); the last
+    episode when no stretch of ``window`` quiet episodes occurs (different throughout, or
+    fewer than ``window`` episodes left after the last crossing).
+    """
+    if window < 1:
+        raise ValueError("window must be >= 1")
+    quiet = (np.asarray(t_abs) <= critical).astype(np.int64)
+    n = len(quiet)
+    if n == 0:
+        return None
+    w = min(window, n)
+    start = np.flatnonzero(np.convolve(quiet, np.ones(w, dtype=np.int64), mode="valid") == w)
+    if not len(start):
+        return n - 1
+    return None if start[0] == 0 else int(start[0] - 1)
 
 
 def transfer_metrics(
@@ -64,7 +95,15 @@ def transfer_metrics(
     asymptote_window: int = 100,
     smoothing_window: int = 25,
     thresholds: list[float] = (),
+    significance_window: int = 25,
+    confidence: float = 0.99,
 ) -> dict[str, dict]:
+    """Per learner the metrics of the module docstring against ``baseline`` (no transfer).
+
+    Non-baseline entries also carry ``significant_until_episode`` (``significant_until`` of
+    their |T| curve against the baseline), the window and the critical value it used; the raw
+    |T| curves are ``t_curves(curves, baseline)``.
+    """
     if baseline not in curves:
         raise ValueError(f"baseline {baseline!r} is not among the algorithms {list(curves)}")
     base = curves[baseline]
@@ -87,11 +126,16 @@ def transfer_metrics(
             "episodes": int(returns.shape[1]),
         }
         if label != baseline:
-            t_abs, critical = t_test(returns, base)
-            above = np.flatnonzero(t_abs > critical)
-            entry["significant_until_episode"] = int(above[-1]) if len(above) else None
+            t_abs, critical = t_test(returns, base, confidence)
+            entry["significant_until_episode"] = significant_until(t_abs, critical, significance_window)
+            entry["significance"] = {"window": int(significance_window), "confidence": confidence, "critical_t": critical}
         out[label] = entry
     return out
+
+
+def t_curves(curves: dict[str, np.ndarray], reference: str, confidence: float = 0.99) -> dict[str, np.ndarray]:
+    """|T| per episode of every other learner against ``reference`` (the curves of Figs. 4, 9)."""
+    return {k: t_test(v, curves[reference], confidence)[0] for k, v in curves.items() if k != reference}
 
 
 def _pm(value, std, scale=1.0, digits=0) -> str:

@@ -8,7 +8,8 @@ return the same ``RunOutputs``; ``write_run`` turns them into the run folder::
         config.yaml      resolved settings (every paper-vs-code choice included)
         metrics.json     per algorithm: jumpstart, asymptotic_performance, total_reward,
                          transfer_ratio, time_to_threshold; the mapping; stage timings
-        curves.npz       per-trial episode returns of every learner (and of the source)
+        curves.npz       per-trial episode returns of every learner (and of the source), and
+                         |T| per episode of every learner against the baseline (``t/<label>``)
         bag/             (in-process runs) every learner's episodes as episode_stats (MCAP)
         casebase.sqlite  the case bases built in stage 1
         report.md        the tables, beside the paper's numbers
@@ -29,7 +30,7 @@ import yaml
 
 from l3_bringup import plots
 from l3_bringup.experiment import Experiment
-from l3_bringup.metrics import PAPER_TABLE2, format_table2, transfer_metrics
+from l3_bringup.metrics import PAPER_TABLE2, format_table2, t_curves, transfer_metrics
 from l3_casebase.core import CaseStore
 
 RUNS_DIR = Path("runs")
@@ -110,6 +111,8 @@ def experiment_metrics(exp: Experiment, target_returns: dict[str, np.ndarray]) -
         asymptote_window=int(m.get("asymptote_window", 100)),
         smoothing_window=int(m.get("smoothing_window", 25)),
         thresholds=[float(t) for t in m.get("thresholds", [])],
+        significance_window=int(m.get("significance_window", 25)),
+        confidence=float(m.get("confidence", 0.99)),
     )
 
 
@@ -138,6 +141,7 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         run_dir / "curves.npz",
         source=outputs.source_returns,
         **{f"target/{k}": v for k, v in outputs.target_returns.items()},
+        **{f"t/{k}": v for k, v in t_curves(outputs.target_returns, exp.baseline, float(m.get("confidence", 0.99))).items()},
     )
     if backend == "inprocess" and outputs.inprocess_curves:
         write_bag(exp, outputs, run_dir / "bag")

@@ -44,7 +44,12 @@ def t_curves(curves: dict[str, np.ndarray], reference: str, path: Path, *, confi
     fig, axes = plt.subplots(len(others), 1, figsize=(8, 2.6 * max(len(others), 1)), squeeze=False)
     for ax, other in zip(axes[:, 0], others, strict=True):
         t_abs, critical = t_test(curves[reference], curves[other], confidence)
-        ax.plot(t_abs, lw=0.8, label=f"|T| {reference} vs {other}")
+        finite = t_abs[np.isfinite(t_abs)]
+        ceiling = 1.1 * max(float(finite.max()) if len(finite) else 0.0, critical)
+        ax.plot(np.minimum(t_abs, ceiling), lw=0.8, label=f"|T| {reference} vs {other}")
+        if not np.isfinite(t_abs).all():
+            ax.text(0.01, 0.97, "|T| = inf (both constant, different) drawn at the top", transform=ax.transAxes,
+                    va="top", fontsize=7)  # fmt: skip
         ax.axhline(critical, ls="--", color="k", lw=0.8, label=f"{confidence:.0%} confidence")
         ax.set_xlabel("episode")
         ax.set_ylabel("|T|")
