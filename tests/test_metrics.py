@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from scipy import stats
 
 from l3_bringup.metrics import significant_until, t_test, time_to_threshold, trailing_mean, transfer_metrics

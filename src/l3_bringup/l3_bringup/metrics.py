@@ -128,7 +128,11 @@ def transfer_metrics(
         if label != baseline:
             t_abs, critical = t_test(returns, base, confidence)
             entry["significant_until_episode"] = significant_until(t_abs, critical, significance_window)
-            entry["significance"] = {"window": int(significance_window), "confidence": confidence, "critical_t": critical}
+            entry["significance"] = {
+                "window": int(significance_window),
+                "confidence": confidence,
+                "critical_t": critical,
+            }
         out[label] = entry
     return out
 

@@ -137,11 +137,12 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
     }
     (run_dir / "config.yaml").write_text(yaml.safe_dump(s, sort_keys=False, allow_unicode=True))
     (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
+    t_abs = t_curves(outputs.target_returns, exp.baseline, float(m.get("confidence", 0.99)))
     np.savez_compressed(
         run_dir / "curves.npz",
         source=outputs.source_returns,
         **{f"target/{k}": v for k, v in outputs.target_returns.items()},
-        **{f"t/{k}": v for k, v in t_curves(outputs.target_returns, exp.baseline, float(m.get("confidence", 0.99))).items()},
+        **{f"t/{k}": v for k, v in t_abs.items()},
     )
     if backend == "inprocess" and outputs.inprocess_curves:
         write_bag(exp, outputs, run_dir / "bag")
