@@ -6,7 +6,15 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from l3_bringup.metrics import significant_until, t_test, time_to_threshold, trailing_mean, transfer_metrics
+from l3_bringup.metrics import (
+    PAPER_TABLE2,
+    format_table2,
+    significant_until,
+    t_test,
+    time_to_threshold,
+    trailing_mean,
+    transfer_metrics,
+)
 
 
 def test_trailing_mean_and_time_to_threshold():
@@ -90,3 +98,21 @@ def test_significance_is_not_decided_by_late_chance_crossings():
     assert (found < 200).mean() >= 0.95
     assert m["L3"]["significance"]["window"] == 25
     assert m["L3"]["significance"]["critical_t"] == pytest.approx(stats.t.ppf(0.995, 58))
+
+
+def _metrics(trials: int, episodes: int) -> dict:
+    base = np.full((trials, episodes), -1000.0)
+    fast = np.full((trials, episodes), -250.0)
+    return transfer_metrics(
+        {"SARSA(λ)": base, "L3-SARSA(λ)": fast}, "SARSA(λ)", thresholds=[-4000, -3000, -2000, -1000, -400]
+    )
+
+
+def test_paper_rows_only_beside_a_run_of_the_papers_size():
+    small = format_table2(_metrics(5, 100), PAPER_TABLE2)
+    assert "paper L3-SARSA(λ)" not in small and "2.86" not in small
+    assert small.splitlines()[-1] == (
+        "(paper rows not shown: the paper's are for 30 trials x 1000 episodes, this run has 5 x 100)"
+    )
+    full = format_table2(_metrics(30, 1000), PAPER_TABLE2)
+    assert "paper L3-SARSA(λ)" in full and "2.86" in full and "not shown" not in full

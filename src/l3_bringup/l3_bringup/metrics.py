@@ -150,10 +150,16 @@ def _pm(value, std, scale=1.0, digits=0) -> str:
 
 
 def format_table2(metrics: dict[str, dict], paper: dict[str, dict] | None = None) -> str:
-    """Tables 2 and 3 side by side with the paper's numbers (if given)."""
+    """Tables 2 and 3 side by side with the paper's numbers (if given).
+
+    A paper row is printed under a learner only when the run has the paper's size
+    (``PAPER_SIZE``: trials, episodes); otherwise a last line says what size the paper's rows
+    are for instead of setting a small run's numbers beside them.
+    """
     thresholds = list(next(iter(metrics.values()))["time_to_threshold"])
     head = ["Algorithm", "Jumpstart", "Asymptotic", "Total (×10³)", "Transfer ratio", *(f"ToT {t}" for t in thresholds)]
     rows = [head]
+    skipped = []
     for label, m in metrics.items():
         rows.append(
             [
@@ -165,25 +171,36 @@ def format_table2(metrics: dict[str, dict], paper: dict[str, dict] | None = None
                 *("–" if m["time_to_threshold"][t] is None else str(m["time_to_threshold"][t]) for t in thresholds),
             ]
         )
-        if paper and label in paper:
-            p = paper[label]
-            rows.append(
-                [
-                    f"  paper {label}",
-                    p.get("jumpstart", "–"),
-                    p.get("asymptotic", "–"),
-                    p.get("total", "–"),
-                    p.get("transfer_ratio", "–"),
-                    *(str(v) for v in p.get("time_to_threshold", ["–"] * len(thresholds))),
-                ]
-            )
+        if not (paper and label in paper):
+            continue
+        if (m["trials"], m["episodes"]) != PAPER_SIZE:
+            skipped.append((m["trials"], m["episodes"]))
+            continue
+        p = paper[label]
+        rows.append(
+            [
+                f"  paper {label}",
+                p.get("jumpstart", "–"),
+                p.get("asymptotic", "–"),
+                p.get("total", "–"),
+                p.get("transfer_ratio", "–"),
+                *(str(v) for v in p.get("time_to_threshold", ["–"] * len(thresholds))),
+            ]
+        )
     widths = [max(len(str(r[i])) for r in rows) for i in range(len(head))]
     lines = ["  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
+    if skipped:
+        trials, episodes = skipped[0]
+        lines.append(
+            f"(paper rows not shown: the paper's are for {PAPER_SIZE[0]} trials x {PAPER_SIZE[1]} episodes, "
+            f"this run has {trials} x {episodes})"
+        )
     return "\n".join(lines)
 
 
-# Paper (AIJ 2015) Tables 2 and 3, for side-by-side printing.
+# Paper (AIJ 2015) Tables 2 and 3, for side-by-side printing; they are for 30 trials x 1000 episodes.
+PAPER_SIZE = (30, 1000)
 PAPER_TABLE2 = {
     "SARSA(λ)": {
         "jumpstart": "–",
