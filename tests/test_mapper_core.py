@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -49,3 +51,29 @@ def test_settings_are_validated():
         HebbianSettings(activation="sigmoid")
     with pytest.raises(ValueError, match="iterations"):
         HebbianSettings(iterations=0)
+
+
+class _ScriptedDomain:
+    """One car whose steps reach the scripted states; a step marked ``reset`` restarts it at 0."""
+
+    action_names = ("a",)
+
+    def __init__(self, script):
+        self.script = list(script)
+
+    def reset(self):
+        return SimpleNamespace(states=np.zeros((1, 1)))
+
+    def step(self, actions):
+        final, reset = self.script.pop(0)
+        return SimpleNamespace(final_states=np.array([[final]]), states=np.array([[0.0 if reset else final]]))
+
+
+@pytest.mark.parametrize(("after_reset", "third"), [("pre_reset", 0.1 - 0.5), ("start", 0.1 - 0.0)])
+def test_consequence_after_a_reset(after_reset, third):
+    # velocity 0 -> 0.3 -> 0.5 (goal: the car restarts at 0) -> 0.1
+    probe = VelocityChangeProbe(_ScriptedDomain([(0.3, False), (0.5, True), (0.1, False)]), [0], after_reset)
+    got = [float(probe.consequences(np.zeros(1, dtype=np.int64))[0, 0]) for _ in range(3)]
+    assert got == pytest.approx([0.3, 0.2, third])
+    with pytest.raises(ValueError, match="after_reset"):
+        VelocityChangeProbe(_ScriptedDomain([]), [0], "later")

@@ -49,7 +49,7 @@ def cmd_demo(args) -> int:
     import yaml
 
     from l3_bringup.bags import write_curves
-    from l3_bringup.graph import NODES, GraphClient, launch_graph
+    from l3_bringup.graph import NODES, GraphClient, launch_graph, mapper_parameters
     from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_graph, write_run
     from l3_bringup.recorder import BagWriter, run_metadata, start_recorder, wait_until_quiet
 
@@ -65,6 +65,7 @@ def cmd_demo(args) -> int:
     try:
         introspection = str(exp.settings.get("recording", {}).get("service_introspection", "contents"))
         parameters = {sub: {"service_introspection": introspection} for _, _, sub, _ in NODES}
+        parameters["mapper"].update(mapper_parameters(exp.settings["mapping"]))
         with launch_graph(namespace, run_dir / "logs", parameters=parameters) as graph:
             print(
                 f"started {len(graph.processes)} node processes under /{namespace} "

@@ -74,6 +74,13 @@ class Graph:
         self.stop()
 
 
+def mapper_parameters(mapping: dict) -> dict:
+    """The mapper node's parameters for an experiment's ``mapping`` settings that its ``learn``
+    request does not carry (how consequences are measured, Eq. 10)."""
+    keys = ("source_consequences", "target_consequences", "after_reset")
+    return {k: mapping[k] for k in keys if k in mapping}
+
+
 def launch_graph(namespace: str, log_dir: Path, *, parameters: dict[str, dict] | None = None) -> Graph:
     """Start every L3 node as a process under ``/<namespace>``; logs go to ``log_dir``."""
     log_dir.mkdir(parents=True, exist_ok=True)

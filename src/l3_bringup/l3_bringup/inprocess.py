@@ -85,8 +85,8 @@ def run_mapping(
     src = make_domain(source_domain, hebb.parallel, seed, **(source_options or {}))
     tgt = make_domain(target_domain, hebb.parallel, seed + 1, **(target_options or {}))
     return learn_mapping(
-        VelocityChangeProbe(src, settings["source_consequences"]),
-        VelocityChangeProbe(tgt, settings["target_consequences"]),
+        VelocityChangeProbe(src, settings["source_consequences"], settings.get("after_reset", "pre_reset")),
+        VelocityChangeProbe(tgt, settings["target_consequences"], settings.get("after_reset", "pre_reset")),
         hebb,
         seed=seed,
     )

@@ -24,6 +24,8 @@ Parameters:
     target_sim (string, "target"): namespace of the target simulator node.
     source_consequences (int[], [1]): source state indices whose change measures an action.
     target_consequences (int[], [1, 3]): target state indices whose change measures an action.
+    after_reset (string, "pre_reset"): what the first change after a car's reset is measured
+        against: "pre_reset" (map2Dto3D.cpp: the velocity before the reset) or "start".
     service_introspection (string, "off"): off | metadata | contents: publish each service's
         request/response events on <service>/_service_event (recorded to the bag).
 """
@@ -55,6 +57,7 @@ class MapperNode(Node):
         self.declare_parameter("target_sim", "target")
         self.declare_parameter("source_consequences", [1])
         self.declare_parameter("target_consequences", [1, 3])
+        self.declare_parameter("after_reset", "pre_reset")
         self.mapping = None
         self._domains = ("", "")
         self._caller = ServiceCaller(
@@ -83,9 +86,10 @@ class MapperNode(Node):
         seed = int(request.seed)
         source = SimClient(self._caller, p("source_sim").value, request.source_domain, settings.parallel, seed)
         target = SimClient(self._caller, p("target_sim").value, request.target_domain, settings.parallel, seed + 1)
+        after_reset = p("after_reset").value
         mapping = learn_mapping(
-            VelocityChangeProbe(source, list(p("source_consequences").value)),
-            VelocityChangeProbe(target, list(p("target_consequences").value)),
+            VelocityChangeProbe(source, list(p("source_consequences").value), after_reset),
+            VelocityChangeProbe(target, list(p("target_consequences").value), after_reset),
             settings,
             seed=seed,
         )

@@ -2,6 +2,7 @@
 
 from l3_mapper.core.hebbian import (
     ACTIVATIONS,
+    AFTER_RESET,
     ActionMapping,
     HebbianSettings,
     VelocityChangeProbe,
@@ -9,4 +10,12 @@ from l3_mapper.core.hebbian import (
     read_out,
 )
 
-__all__ = ["ACTIVATIONS", "ActionMapping", "HebbianSettings", "VelocityChangeProbe", "learn_mapping", "read_out"]
+__all__ = [
+    "ACTIVATIONS",
+    "AFTER_RESET",
+    "ActionMapping",
+    "HebbianSettings",
+    "VelocityChangeProbe",
+    "learn_mapping",
+    "read_out",
+]

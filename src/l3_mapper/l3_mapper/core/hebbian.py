@@ -56,23 +56,36 @@ class ConsequenceProbe(Protocol):
     def consequences(self, actions: np.ndarray) -> np.ndarray: ...
 
 
+AFTER_RESET = ("pre_reset", "start")
+
+
 class VelocityChangeProbe:
     """Eq. 10 on any lockstep domain: the change of the chosen state variables per step.
 
     ``domain`` follows ``l3_sim.core.domain`` (``reset()``, ``step()`` returning ``states`` and
     ``final_states``): an in-process core or a client of the sim node's services.
+
+    ``after_reset`` names what the step after a car's reset is measured against (the paper is
+    silent): ``"pre_reset"`` (the authors' map2Dto3D.cpp stores the previous velocity before it
+    resets a car at the goal, so the first change after a reset is start velocity minus the
+    velocity that reached the goal) or ``"start"`` (the change from the restarted car's start
+    state).
     """
 
-    def __init__(self, domain, velocity_indices: list[int]):
+    def __init__(self, domain, velocity_indices: list[int], after_reset: str = "pre_reset"):
+        if after_reset not in AFTER_RESET:
+            raise ValueError(f"unknown after_reset {after_reset!r}; expected one of {AFTER_RESET}")
         self.domain = domain
         self.indices = np.asarray(velocity_indices, dtype=np.int64)
+        self.after_reset = after_reset
         self._previous = np.asarray(domain.reset().states)[:, self.indices]
         self.action_names = tuple(domain.action_names)
 
     def consequences(self, actions: np.ndarray) -> np.ndarray:
         result = self.domain.step(actions)
-        change = np.asarray(result.final_states)[:, self.indices] - self._previous
-        self._previous = np.asarray(result.states)[:, self.indices]
+        final = np.asarray(result.final_states)[:, self.indices]
+        change = final - self._previous
+        self._previous = final if self.after_reset == "pre_reset" else np.asarray(result.states)[:, self.indices]
         return change
 
 
