@@ -66,6 +66,11 @@ CONFIGS = {
         "heuristic": CASES,
         "schedule": {"kill_switch_bad_episodes": 2, "bad_return": -250.0, "xi_decay": 0.95},
     },
+    "sarsa_epsilon": {"learner": {"algorithm": "sarsa", "alpha": 0.2, "epsilon": 0.1}},
+    "cases_euclidean_eta_decay": {
+        "heuristic": {**CASES, "similarity": "euclidean", "threshold": 0.08},
+        "schedule": {"eta": 2.0, "eta_decay": 0.7},
+    },
     "cases_gaussian_cutoff": {
         "heuristic": {**CASES, "similarity": "gaussian", "threshold": 0.2},
         "schedule": {"cutoff_episode": 3},

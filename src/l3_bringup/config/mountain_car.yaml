@@ -36,6 +36,8 @@ mapping:                        # Stage 2: Hebbian action mapping (Algorithm 4)
   parallel: 1000
   source_consequences: [1]      # state indices whose change measures an action (x_dot)
   target_consequences: [1, 3]   # x_dot, y_dot
+  after_reset: pre_reset        # map2Dto3D.cpp: after a reset, Eq. 10's change is from the velocity
+                                # before it | start: from the restarted car's start velocity
 
 target:                         # Stage 3: learn 3D mountain car
   domain: mountain_car_3d
@@ -66,7 +68,9 @@ algorithms:                     # target learners; keys are the labels printed
   SARSA(λ): {heuristic: {type: none}}
   HA-SARSA(λ):
     heuristic: {type: hand_coded, rules: mountain_car_3d_velocity, kind: constant}
-    schedule: {eta: 1.0}        # code: eta = 1; paper Eq. 13: +100
+    schedule:
+      eta: 1.0                  # code: eta = 1; paper Eq. 13: +100
+      kill_switch_bad_episodes: null   # learn3D.cpp gates only its L3 block with BAD_H_TRESHOLD
   L3-SARSA(λ): {heuristic: {type: cases}}
 
 baseline: SARSA(λ)              # the no-transfer learner of jumpstart and transfer ratio
