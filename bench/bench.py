@@ -3,21 +3,22 @@
     make bench                       # everything, writes bench/latest.json
     python bench/bench.py --quick    # 100 target episodes instead of 1000 (about a minute)
 
-Figures, all measured in this one run (this machine's speed drifts by tens of per cent within
-minutes, so the short figures are best-of or median-of several runs, each named below):
+Figures, all measured in this one run. This machine's speed drifts by tens of per cent within
+minutes, so every repeated figure is reported as the median of its runs (the headline, and
+what a target is checked against) with the best and the worst run beside it:
   * one MC3D SARSA(lambda) trial on one core: the engine beside a C++ build of the same learner
-    (``bench/cpp``), in turns, best of 3 each;
+    (``bench/cpp``), in turns, 3 runs each; then that C++ build on both cores at once (two
+    processes, steps/s summed), the like-for-like reference of the 30-trial figure;
   * the Table-2 experiment in-process (SARSA(lambda), HA-SARSA(lambda), L3-SARSA(lambda),
     30 trials x 1000 episodes, stage 1 and 2 included) -> wall time, peak RSS, agent-steps/s
     per learner; SARSA(lambda) and L3-SARSA(lambda) then run twice more on the same case bases
-    and mapping (their curves must come out identical), and their agent-steps/s are the best
-    of the three runs;
+    and mapping (their curves must come out identical): 3 runs of each;
   * the graph's tick rate with 30 trials per tick (agent node stepping the sim node) beside
     the raw rclpy publish->reply round-trip rate between two processes (``bench/echo.py``),
-    in alternating rounds (the median round's ratio is reported, see ``graph``);
+    in alternating rounds (each round against the mean of the floors either side of it);
   * case-query latency p50/p99 in-process at 500 .. 10^6 cases (Eq. 11, two projections), and
     over the case-base service beside an empty call (in turns, p50 of each);
-  * Hebbian mapping time for 100 000 iterations (best of 5).
+  * Hebbian mapping time for 100 000 iterations (5 runs).
 """
 
 from __future__ import annotations
@@ -60,11 +61,24 @@ def log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def spread(runs: list[float], higher_is_better: bool = True) -> dict:
+    """Median of ``runs`` (the headline), the best and the worst run, and every run."""
+    values = [float(v) for v in runs]
+    best, worst = (max(values), min(values)) if higher_is_better else (min(values), max(values))
+    return {"median": float(np.median(values)), "best": best, "worst": worst, "runs": values}
+
+
+def fmt_spread(d: dict, scale: float = 1.0, digits: int = 0) -> str:
+    """``median (best .. worst)`` of a ``spread``."""
+    f = f"{{:.{digits}f}}"
+    return f"{f.format(d['median'] / scale)} (best {f.format(d['best'] / scale)}, worst {f.format(d['worst'] / scale)})"
+
+
 def table2(episodes: int, reruns: int) -> dict:
     """The Table-2 experiment as ``l3 reproduce table2`` runs it, timed by its own stage timings.
 
     Then SARSA(λ) and L3-SARSA(λ) run ``reruns`` more times on the run's case bases and mapping;
-    their agent-steps/s are the best of all runs (the curves must come out identical each time).
+    their agent-steps/s are the ``spread`` of all runs (the curves must come out identical each time).
     """
     from l3_sim.core import make_domain
 
@@ -76,7 +90,7 @@ def table2(episodes: int, reruns: int) -> dict:
     for label, curves in outputs.inprocess_curves.items():
         wall, steps = outputs.timings[f"target_learning_s/{label}"], int(curves.steps.sum())
         out["learners"][label] = {"wall_s": wall, "agent_steps": steps, "steps_per_s": steps / wall,
-                                  "best_steps_per_s": steps / wall}  # fmt: skip
+                                  "runs_steps_per_s": [steps / wall]}  # fmt: skip
     s = exp.settings
     source_actions = make_domain(s["source"]["domain"], 1, 0).action_names
     mapping = np.array(
@@ -92,17 +106,19 @@ def table2(episodes: int, reruns: int) -> dict:
             if not np.array_equal(curves.returns, first.returns):
                 raise RuntimeError(f"{label}: a rerun gave other episodes than the Table-2 run")
             entry = out["learners"][label]
-            entry["best_steps_per_s"] = max(
-                entry["best_steps_per_s"], entry["agent_steps"] / timings[f"target_learning_s/{label}"]
-            )
+            entry["runs_steps_per_s"].append(entry["agent_steps"] / timings[f"target_learning_s/{label}"])
+    for entry in out["learners"].values():
+        entry["spread_steps_per_s"] = spread(entry["runs_steps_per_s"])
     return out
 
 
 def side_by_side(episodes: int, repeats: int = 3) -> dict:
-    """One trial of MC3D SARSA(λ) on one core: ``bench/cpp/sarsa_mc3d.cpp`` (g++ -O2) vs the engine.
+    """One trial of MC3D SARSA(λ): ``bench/cpp/sarsa_mc3d.cpp`` (g++ -O2) vs the engine, one core each.
 
-    The two run in turns, ``repeats`` times each, and each reports its best run (the one least
-    disturbed by whatever else the machine was doing).
+    The two run in turns, ``repeats`` times each (a ``spread`` of each). Then the C++ build runs
+    as two processes at once, one per core, ``repeats`` times: their summed steps/s is what
+    the same C++ learner does on this 2-core machine, the like-for-like reference of the
+    30-trial engine figure (which uses both cores).
     """
     import shutil
 
@@ -118,7 +134,18 @@ def side_by_side(episodes: int, repeats: int = 3) -> dict:
         result = execute_batch(job, make_domain(job.domain, 1, job.seed, **job.domain_options), threads=1)
         return float(result.curves.steps.sum()) / (time.perf_counter() - t0)
 
-    runs: dict[str, list[float]] = {"engine_steps_per_s": [], "cpp_steps_per_s": []}
+    def cpp(exe: Path, copies: int) -> float:
+        procs = [subprocess.Popen([str(exe), str(episodes)], stdout=subprocess.PIPE, text=True) for _ in range(copies)]
+        total = 0.0
+        for proc in procs:
+            steps, seconds = proc.communicate()[0].split()
+            if proc.returncode:
+                raise RuntimeError(f"{exe} exited with {proc.returncode}")
+            total += int(steps) / float(seconds)
+        return total
+
+    cores = os.cpu_count() or 1
+    runs: dict[str, list[float]] = {"engine_steps_per_s": [], "cpp_steps_per_s": [], "cpp_all_cores_steps_per_s": []}
     with tempfile.TemporaryDirectory() as tmp:
         exe = Path(tmp) / "sarsa_mc3d"
         if shutil.which("g++"):
@@ -126,12 +153,16 @@ def side_by_side(episodes: int, repeats: int = 3) -> dict:
         for _ in range(repeats):
             runs["engine_steps_per_s"].append(engine())
             if exe.exists():
-                steps, seconds = subprocess.run([str(exe), str(episodes)], capture_output=True, text=True,
-                                                check=True).stdout.split()  # fmt: skip
-                runs["cpp_steps_per_s"].append(int(steps) / float(seconds))
-    out = {key: max(values) for key, values in runs.items() if values}
-    log(f"one trial, one core: engine {out['engine_steps_per_s'] / 1e3:.0f} k steps/s, "
-        f"C++ {out.get('cpp_steps_per_s', float('nan')) / 1e3:.0f} k steps/s (best of {repeats})")  # fmt: skip
+                runs["cpp_steps_per_s"].append(cpp(exe, 1))
+        if exe.exists():
+            for _ in range(repeats):
+                runs["cpp_all_cores_steps_per_s"].append(cpp(exe, cores))
+    out = {key: spread(values) for key, values in runs.items() if values}
+    out["cores"] = cores
+    log(f"one trial, one core: engine {fmt_spread(out['engine_steps_per_s'], 1e3)} k steps/s")
+    if "cpp_steps_per_s" in out:
+        log(f"C++ one core {fmt_spread(out['cpp_steps_per_s'], 1e3)} k steps/s; C++ on {cores} cores at once "
+            f"{fmt_spread(out['cpp_all_cores_steps_per_s'], 1e3)} k steps/s")  # fmt: skip
     return out
 
 
@@ -158,8 +189,8 @@ def case_queries(sizes: list[int], repeats: int) -> dict:
     return out
 
 
-def mapping_time(repeats: int = 5) -> float:
-    """Seconds for the 100 000-iteration Hebbian mapping, best of ``repeats`` after a warm-up."""
+def mapping_time(repeats: int = 5) -> dict:
+    """Seconds for the 100 000-iteration Hebbian mapping, ``spread`` of ``repeats`` after a warm-up."""
     exp = Experiment(load_experiment("mountain_car"))
     s = dict(exp.settings["mapping"], iterations=100_000)
     inprocess.run_mapping(s, "mountain_car_2d", "mountain_car_3d", 0)  # warm-up
@@ -168,7 +199,7 @@ def mapping_time(repeats: int = 5) -> float:
         t0 = time.perf_counter()
         inprocess.run_mapping(s, "mountain_car_2d", "mountain_car_3d", 0)
         times.append(time.perf_counter() - t0)
-    return min(times)
+    return spread(times, higher_is_better=False)
 
 
 def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
@@ -220,7 +251,8 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
                     f"{floors[-1]:.0f} after (round trips/s)")  # fmt: skip
             median = sorted(out["rounds"], key=lambda r: r["ratio"])[len(out["rounds"]) // 2]
             out.update(ticks_per_s=median["ticks_per_s"], floor_roundtrips_per_s=median["floor_roundtrips_per_s"],
-                       tick_ratio=median["ratio"], trials_per_tick=int(job.trials), floors=floors)  # fmt: skip
+                       tick_ratio=median["ratio"], trials_per_tick=int(job.trials), floors=floors,
+                       tick_ratio_spread=spread([r["ratio"] for r in out["rounds"]]))  # fmt: skip
             rng = np.random.default_rng(0)
             problems = rng.uniform([-1.2, -0.07], [0.6, 0.07], (500, 2))
             cb = CaseBase("bench", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"), problems,
@@ -277,8 +309,12 @@ def main(argv: list[str] | None = None) -> int:
     t2 = table2(episodes, 1 if args.quick else 2)
     g = {} if args.no_graph else graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
 
-    sarsa = t2["learners"]["SARSA(λ)"]["best_steps_per_s"]
-    l3 = t2["learners"]["L3-SARSA(λ)"]["best_steps_per_s"]
+    sarsa_spread = t2["learners"]["SARSA(λ)"]["spread_steps_per_s"]
+    l3_spread = t2["learners"]["L3-SARSA(λ)"]["spread_steps_per_s"]
+    sarsa, l3 = sarsa_spread["median"], l3_spread["median"]
+    cpp = one_core.get("cpp_steps_per_s", {}).get("median")
+    cpp_all = one_core.get("cpp_all_cores_steps_per_s", {}).get("median")
+    cores = one_core["cores"]
     doc = {
         "machine": {
             "cpus": os.cpu_count(),
@@ -289,24 +325,26 @@ def main(argv: list[str] | None = None) -> int:
         "git_commit": git_commit(),
         "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
         "target_episodes": episodes,
+        "headline": "median of the runs; best and worst beside it in each *_spread",
         "mc3d_sarsa_steps_per_s": sarsa,
+        "mc3d_sarsa_steps_per_s_spread": sarsa_spread,
         "mc3d_l3_steps_per_s": l3,
+        "mc3d_l3_steps_per_s_spread": l3_spread,
         "table2_wall_s": t2["wall_s"],
         "table2": t2,
         "peak_rss_mib": t2["peak_rss_mib"],
         "case_query_p50_us": {m: q["p50_us"] for m, q in queries.items()},
         "case_query_p99_us": {m: q["p99_us"] for m, q in queries.items()},
-        "mapping_100k_s": map_s,
+        "mapping_100k_s": map_s["median"],
+        "mapping_100k_s_spread": map_s,
         "one_core": one_core,
         "ratios": {
-            "sarsa_30_trials_vs_cpp_one_core": sarsa / one_core["cpp_steps_per_s"]
-            if "cpp_steps_per_s" in one_core
-            else None,
-            "engine_vs_cpp_one_core": one_core["engine_steps_per_s"] / one_core["cpp_steps_per_s"]
-            if "cpp_steps_per_s" in one_core
-            else None,
-            "sarsa_vs_authors_cpp_figure": sarsa / AUTHORS_CPP_STEPS_PER_S["sarsa"],
-            "l3_vs_authors_cpp_figure": l3 / AUTHORS_CPP_STEPS_PER_S["l3"],
+            # like with like: the 30 trials on every core over the C++ learner on every core
+            "sarsa_30_trials_vs_cpp_all_cores": sarsa / cpp_all if cpp_all else None,
+            "engine_vs_cpp_one_core": one_core["engine_steps_per_s"]["median"] / cpp if cpp else None,
+            # the authors' figure is one core: per core of ours against it
+            "sarsa_per_core_vs_authors_cpp_figure": sarsa / cores / AUTHORS_CPP_STEPS_PER_S["sarsa"],
+            "l3_per_core_vs_authors_cpp_figure": l3 / cores / AUTHORS_CPP_STEPS_PER_S["l3"],
             "case_query_1e5_over_500": queries["100000"]["p50_us"] / queries["500"]["p50_us"],
         },
     }
@@ -317,24 +355,32 @@ def main(argv: list[str] | None = None) -> int:
         doc["ratios"]["service_query_over_empty"] = g["service_query_p50_us"] / g["service_empty_p50_us"]
     args.out.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
 
+    # (what, median, its spread or None, target key, how to print the spread)
     rows = [
-        ("MC3D SARSA(λ) agent-steps/s, 30 trials", sarsa, "mc3d_sarsa_steps_per_s"),
-        ("MC3D L3-SARSA(λ) agent-steps/s, 30 trials", l3, "mc3d_l3_steps_per_s"),
-        (f"Table-2 experiment wall s ({episodes} target episodes)", t2["wall_s"], "table2_wall_s"),
-        ("peak RSS MiB", t2["peak_rss_mib"], "peak_rss_mib"),
-        ("Hebbian mapping 100k iterations s", map_s, "mapping_100k_s"),
+        ("MC3D SARSA(λ) agent-steps/s, 30 trials", sarsa, sarsa_spread, "mc3d_sarsa_steps_per_s", (1e6, 2, " M")),
+        ("MC3D L3-SARSA(λ) agent-steps/s, 30 trials", l3, l3_spread, "mc3d_l3_steps_per_s", (1e6, 2, " M")),
+        (f"Table-2 experiment wall s ({episodes} target episodes)", t2["wall_s"], None, "table2_wall_s", None),
+        ("peak RSS MiB", t2["peak_rss_mib"], None, "peak_rss_mib", None),
+        ("Hebbian mapping 100k iterations s", map_s["median"], map_s, "mapping_100k_s", (1e-3, 0, " ms")),
     ]
     for m in ("500", "1000000"):
         if m in queries:
-            rows.append((f"case query p50 us at {int(m):,} cases", queries[m]["p50_us"], f"case_query_p50_us_{m}"))
+            rows.append((f"case query p50 us at {int(m):,} cases", queries[m]["p50_us"], None,
+                         f"case_query_p50_us_{m}", None))  # fmt: skip
     if g:
-        rows.append(("graph ticks/s over raw round trips/s", doc["ratios"]["graph_tick_ratio"], "graph_tick_ratio"))
+        rows.append(("graph ticks/s over raw round trips/s", doc["ratios"]["graph_tick_ratio"],
+                     g["tick_ratio_spread"], "graph_tick_ratio", (1.0, 2, "")))  # fmt: skip
         rows.append(("case query over the service / empty call, p50", doc["ratios"]["service_query_over_empty"],
-                     "service_query_over_empty"))  # fmt: skip
-    verdicts = [(text, value, key, meets(key, value)) for text, value, key in rows]
-    for text, value, key, ok in verdicts:
+                     None, "service_query_over_empty", None))  # fmt: skip
+    verdicts = [(text, value, sp, key, how, meets(key, value)) for text, value, sp, key, how in rows]
+    print("headline: the median of the runs; (best, worst run) beside it")
+    for text, value, sp, key, how, ok in verdicts:
         op, target = TARGETS[key]
-        print(f"{text:<58} {value:>14,.3f}   {'meets' if ok else 'MISSES'} target {op} {target:g}")
+        extra = ""
+        if sp is not None:
+            scale, digits, unit = how
+            extra = f"   (best {sp['best'] / scale:.{digits}f}{unit}, worst {sp['worst'] / scale:.{digits}f}{unit})"
+        print(f"{text:<58} {value:>14,.3f}   {'meets' if ok else 'MISSES'} target {op} {target:g}{extra}")
     for m, q in queries.items():
         print(f"{'case query p50 / p99 us at ' + m + ' cases':<58} {q['p50_us']:>7.1f} / {q['p99_us']:.1f}")
     if g:
@@ -343,14 +389,17 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'service query p50 us; empty call p50 us':<58} {g['service_query_p50_us']:>8.0f}; "
               f"{g['service_empty_p50_us']:.0f}")  # fmt: skip
     r = doc["ratios"]
-    if "cpp_steps_per_s" in one_core:
-        print(f"{'one trial on one core: engine / our C++ (g++ -O2) steps/s':<58} "
-              f"{one_core['engine_steps_per_s']:>8.0f} / {one_core['cpp_steps_per_s']:.0f} = "
-              f"{r['engine_vs_cpp_one_core']:.2f}; 30 trials on all cores / C++ one core = "
-              f"{r['sarsa_30_trials_vs_cpp_one_core']:.2f}")  # fmt: skip
-    print(f"ratio to the authors' C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run here): "
-          f"{r['sarsa_vs_authors_cpp_figure']:.2f}x, {r['l3_vs_authors_cpp_figure']:.2f}x")  # fmt: skip
-    missed = [text for text, _, _, ok in verdicts if not ok]
+    if cpp:
+        print(f"{'one trial on one core: engine / our C++ (g++ -O2), k steps/s':<58} "
+              f"{fmt_spread(one_core['engine_steps_per_s'], 1e3)} / {fmt_spread(one_core['cpp_steps_per_s'], 1e3)}"
+              f" = {r['engine_vs_cpp_one_core']:.2f}")  # fmt: skip
+        print(f"{f'30 trials / the same C++ on {cores} cores at once':<58} "
+              f"{sarsa / 1e3:.0f} k / {fmt_spread(one_core['cpp_all_cores_steps_per_s'], 1e3)} k = "
+              f"{r['sarsa_30_trials_vs_cpp_all_cores']:.2f}")  # fmt: skip
+    per_core = r["sarsa_per_core_vs_authors_cpp_figure"], r["l3_per_core_vs_authors_cpp_figure"]
+    print(f"per core, against the authors' one-core C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run "
+          f"here): {per_core[0]:.2f}x, {per_core[1]:.2f}x")  # fmt: skip
+    missed = [text for text, *_, ok in verdicts if not ok]
     print(
         f"targets: {len(verdicts) - len(missed)} of {len(verdicts)} met"
         + (f"; missed: {'; '.join(missed)}" if missed else "")
