@@ -22,7 +22,9 @@ import math
 import os
 import sys
 
-from l3_bringup.experiment import Experiment, load_experiment
+import yaml
+
+from l3_bringup.experiment import Experiment, load_experiment, set_dotted
 from l3_bringup.metrics import PAPER_TABLE2, format_table2
 
 NODE_TABLE = [
@@ -41,6 +43,11 @@ def _overrides(args) -> dict:
         over["target"] = {"episodes": args.episodes}
     if getattr(args, "seed", None) is not None:
         over["seed"] = args.seed
+    for item in getattr(args, "set", None) or []:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise SystemExit(f"--set takes KEY=VALUE (a dotted setting and a YAML value), got {item!r}")
+        set_dotted(over, key, yaml.safe_load(value))
     return over
 
 
@@ -312,6 +319,8 @@ def parser() -> argparse.ArgumentParser:
         q.add_argument("--trials", type=int, help="override the number of trials")
         q.add_argument("--episodes", type=int, help="override the number of target episodes")
         q.add_argument("--seed", type=int, help="override the experiment seed")
+        q.add_argument("--set", action="append", metavar="KEY=VALUE",
+                       help="override any setting: a dotted key and a YAML value, e.g. mapping.parallel=1")  # fmt: skip
         q.add_argument("--workers", type=int, default=None, help="parallel processes (default: cores)")
         q.add_argument("--runs-dir", default="runs", type=__import__("pathlib").Path)
 

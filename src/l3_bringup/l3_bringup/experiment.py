@@ -49,6 +49,17 @@ def deep_merge(base: dict, override: dict) -> dict:
     return out
 
 
+def set_dotted(settings: dict, key: str, value) -> None:
+    """``settings[a][b][c] = value`` for ``key`` ``"a.b.c"``, making the mappings on the way."""
+    node = settings
+    parts = key.split(".")
+    for part in parts[:-1]:
+        node = node.setdefault(part, {})
+        if not isinstance(node, dict):
+            raise ValueError(f"setting {key!r} goes through a non-mapping setting")
+    node[parts[-1]] = value
+
+
 def load_experiment(name: str, overrides: dict | None = None) -> dict:
     path = config_path(name)
     data = yaml.safe_load(path.read_text()) or {}

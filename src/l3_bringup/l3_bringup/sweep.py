@@ -31,7 +31,7 @@ from pathlib import Path
 
 import yaml
 
-from l3_bringup.experiment import Experiment, config_path, load_experiment
+from l3_bringup.experiment import Experiment, config_path, load_experiment, set_dotted
 
 
 @dataclass(frozen=True)
@@ -58,13 +58,7 @@ def _set_dotted(settings: dict, key: str, value) -> None:
         if settings["baseline"] not in value:
             raise ValueError(f"sweep: the algorithms {value} must include the baseline {settings['baseline']!r}")
         return
-    node = settings
-    parts = key.split(".")
-    for part in parts[:-1]:
-        node = node.setdefault(part, {})
-        if not isinstance(node, dict):
-            raise ValueError(f"sweep: {key!r} goes through a non-mapping setting")
-    node[parts[-1]] = value
+    set_dotted(settings, key, value)
 
 
 def load_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
