@@ -31,12 +31,14 @@ from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, learn_trial, start_trial,
 from l3_casebase.core import CaseBase
 from l3_casebase.core.index import METRICS, NO_GRID, STACK_SIZE, best_case, build_tree, threshold_cost
 from l3_casebase.core.retrieval import check_query, retrieve
+from l3_sim.core.acrobot import KERNEL_ID as ACROBOT
+from l3_sim.core.acrobot import acrobot_step
 from l3_sim.core.domain import DomainKernel
 from l3_sim.core.mountain_car import KERNEL_ID as MOUNTAIN_CAR
 from l3_sim.core.mountain_car import mountain_car_step
 
 NO_HEURISTIC, STATE_RULES, CASES = 0, 1, 2
-COMPILED_PHYSICS = (MOUNTAIN_CAR,)  # DomainKernel.kind values _env_step can run
+COMPILED_PHYSICS = (MOUNTAIN_CAR, ACROBOT)  # DomainKernel.kind values _env_step can run
 EPISODES_PER_CALL = 25  # between progress reports and stop checks
 
 
@@ -155,6 +157,8 @@ def _mask_for(i, state, hk, sched, srule, mask_row, point, stack):
 @njit(cache=True, inline="always")
 def _env_step(kind, state, push, action, params):
     """The compiled physics of ``kind`` (``run_batch`` rejects kinds without any)."""
+    if kind == ACROBOT:
+        return acrobot_step(state, push, action, params)
     return mountain_car_step(state, push, action, params)
 
 

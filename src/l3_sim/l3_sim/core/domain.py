@@ -20,8 +20,9 @@ import numpy as np
 class DomainKernel:
     """A domain as the batch engine runs it (``l3_bringup.engine``): compiled physics, no Python.
 
-    ``kind`` selects the njit step function (``l3_sim.core.mountain_car.KERNEL_ID``: 0), which
-    reads ``params``; ``push`` (A, axes) is the action table; ``starts`` (N, E, d) holds every
+    ``kind`` selects the njit step function (``l3_sim.core.mountain_car.KERNEL_ID``: 0,
+    ``l3_sim.core.acrobot.KERNEL_ID``: 1), which reads ``params``; ``push`` (A, k) is the action
+    table (per-axis pushes, or the Acrobot's torque); ``starts`` (N, E, d) holds every
     episode's start state, drawn from the trials' own streams. Domains without compiled physics
     (the PyBullet humanoid) have no ``kernel`` method and run through the lockstep runner.
     """

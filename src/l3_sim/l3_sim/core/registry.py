@@ -4,12 +4,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from l3_sim.core.acrobot import acrobot
 from l3_sim.core.domain import Domain
 from l3_sim.core.mountain_car import mountain_car_2d, mountain_car_3d
 
 DOMAINS: dict[str, Callable[..., Domain]] = {
     "mountain_car_2d": mountain_car_2d,
     "mountain_car_3d": mountain_car_3d,
+    "acrobot": acrobot,
 }
 
 
