@@ -290,6 +290,45 @@ def meets(name: str, value: float) -> bool:
     return value >= target if op == ">=" else value <= target if op == "<=" else value < target
 
 
+def write_markdown(path: Path, doc: dict, verdicts: list) -> None:
+    """The run's figures as the README's benchmark table (median, best, worst, target)."""
+    lines = [
+        f"Run of {doc['date']}, commit {doc['git_commit'][:8]}, {doc['machine']['cpus']} cores; "
+        "median of the runs, best and worst run beside it.",
+        "",
+        "| figure | median | best | worst | target |",
+        "|---|---|---|---|---|",
+    ]
+    for text, value, sp, key, how, ok in verdicts:
+        op, target = TARGETS[key]
+        if sp is None:
+            best = worst = "–"
+            shown = f"{value:,.3g}"
+        else:
+            scale, digits, unit = how
+            shown, best, worst = (f"{v / scale:.{digits}f}{unit}" for v in (value, sp["best"], sp["worst"]))
+        lines.append(f"| {text} | {shown} | {best} | {worst} | {op} {target:g} ({'met' if ok else 'missed'}) |")
+    one = doc["one_core"]
+    if "cpp_steps_per_s" in one:
+
+        def row(text: str, d: dict) -> str:
+            return f"| {text} | {d['median'] / 1e3:.0f} k | {d['best'] / 1e3:.0f} k | {d['worst'] / 1e3:.0f} k | – |"
+
+        lines += [
+            row("one trial on one core: the engine, steps/s", one["engine_steps_per_s"]),
+            row("one trial on one core: our C++ build (`bench/cpp`, g++ -O2), steps/s", one["cpp_steps_per_s"]),
+            row(f"that C++ on {one['cores']} cores at once (summed), steps/s", one["cpp_all_cores_steps_per_s"]),
+            f"| 30 trials on {one['cores']} cores / that C++ on {one['cores']} cores (medians) | "
+            f"{doc['ratios']['sarsa_30_trials_vs_cpp_all_cores']:.2f} | – | – | – |",
+        ]
+    r = doc["ratios"]
+    lines.append(
+        f"| per core: SARSA(λ) / L3-SARSA(λ) over the authors' one-core C++ figure (420 k / 305 k steps/s) | "
+        f"{r['sarsa_per_core_vs_authors_cpp_figure']:.2f} / {r['l3_per_core_vs_authors_cpp_figure']:.2f} | – | – | – |"
+    )
+    path.write_text("\n".join(lines) + "\n")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="100 target episodes, fewer repeats")
@@ -399,6 +438,7 @@ def main(argv: list[str] | None = None) -> int:
     per_core = r["sarsa_per_core_vs_authors_cpp_figure"], r["l3_per_core_vs_authors_cpp_figure"]
     print(f"per core, against the authors' one-core C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run "
           f"here): {per_core[0]:.2f}x, {per_core[1]:.2f}x")  # fmt: skip
+    write_markdown(args.out.with_suffix(".md"), doc, verdicts)
     missed = [text for text, *_, ok in verdicts if not ok]
     print(
         f"targets: {len(verdicts) - len(missed)} of {len(verdicts)} met"
