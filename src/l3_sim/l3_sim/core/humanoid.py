@@ -1,0 +1,413 @@
+"""The humanoid stabilisation task of the paper's Experiment 2 (Sec. 5.2), in PyBullet.
+
+Model (``nao_model``): built by code from the SimSpark/RoboCup 3D "nao" dimensions and masses
+(``domain-specs.md`` Sec. 5.2), primitive shapes only. The torso (box 0.10 x 0.10 x 0.18 m,
+1.2171 kg) carries the neck, head (sphere r 0.065 m), both arms and the hip yaw/roll parts as
+rigid masses; each leg has a thigh (box 0.07 x 0.07 x 0.14, 0.275 kg), a shank (box 0.08 x
+0.07 x 0.11, 0.225 kg) and a foot (box 0.08 x 0.16 x 0.02, 0.2 kg, with the 0.125 kg ankle part
+at its joint). Hip axis 0.115 m below and 0.01 m behind the torso centre, 0.055 m to each
+side; hip to knee 0.12 m, knee to ankle 0.10 m, ankle to sole 0.05 m. Total 4.6071 kg; standing
+height 0.605 m (sole to the top of the head).
+
+Joints: hip, knee and ankle pitch, left = right, position controlled (PyBullet's motor with a
+torque limit); every other joint is fixed. Sign convention (SimSpark's, whose limits are used):
+viewed from the robot's left, anticlockwise is positive for each joint's child relative to its
+parent, so hip > 0 swings the thigh forward (flexion), knee < 0 bends it, ankle > 0 lifts the
+toes; with the feet flat the torso's pitch is ankle + knee + hip (forward lean positive).
+Limits: hip [-25, 100] deg, knee [-130, 1], ankle [-45, 75].
+
+Task (the paper's 7 actions): every control cycle (``control_s`` = 20 ms) one action moves
+the target angle of one joint by +-0.5 deg (``hip+``, ``hip-``, ``knee+``, ``knee-``,
+``ankle+``, ``ankle-``) or does nothing (``none``). Start: standing straight with the whole
+body leaning by an angle ~ U[-20, 20] deg at the ankle (feet flat; ``start_lean_deg``). The
+paper leaves open, and these settings choose (``HumanoidSettings``):
+
+* goal ("equilibrium"): torso pitch within +-``goal_pitch_deg`` of upright and its rate below
+  ``goal_rate`` rad/s while standing; reward +1 there, -1 on every other step;
+* ``after_goal`` / ``after_fall``: ``restart`` (a new random lean, the 120 s episode goes on, so
+  an episode counts how many times the robot reached equilibrium, Fig. 8's y axis) or ``end``
+  (the episode ends there); a fall is the torso pitched beyond ``fall_pitch_deg`` or its
+  centre below ``fall_height`` m;
+* the episode is ``episode_s`` = 120 s of control cycles (6000 decisions);
+* state ``(ankle, knee, hip, torso_pitch, torso_pitch_rate)``: the measured joint angles and
+  the torso's pitch in rad, its pitch rate in rad/s.
+
+Speed: ``num_trials`` robots share one DIRECT physics world (collisions between robots are
+filtered out, each robot touches only the ground), stepped at ``physics_hz`` with
+``solver_iterations`` per step; see README for the measured cost.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
+
+from l3_sim.core.domain import ResetResult, StepResult, trial_streams, validate_actions
+
+DEG = np.pi / 180.0
+ACTION_NAMES = ("hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none")
+STATE_NAMES = ("ankle", "knee", "hip", "torso_pitch", "torso_pitch_rate")
+JOINTS = ("hip", "knee", "ankle")  # per leg, in the model's link order
+JOINT_LIMITS_DEG = {"hip": (-25.0, 100.0), "knee": (-130.0, 1.0), "ankle": (-45.0, 75.0)}
+# action -> (joint index in JOINTS, target change in deg); none moves nothing
+ACTION_DELTAS = {"hip+": (0, 0.5), "hip-": (0, -0.5), "knee+": (1, 0.5), "knee-": (1, -0.5),
+                 "ankle+": (2, 0.5), "ankle-": (2, -0.5)}  # fmt: skip
+AFTER = ("restart", "end")
+GROUND_GROUP, ROBOT_GROUP = 1, 2  # collision filter bits: robots touch the ground, not each other
+
+
+@dataclass(frozen=True)
+class Part:
+    """A rigid mass of the model: name, kg, centre relative to its link's joint (x fwd, y left, z up)."""
+
+    name: str
+    mass: float
+    centre: tuple[float, float, float]
+    box: tuple[float, float, float] | None = None  # full extents (m); None: a sphere or a point
+    radius: float = 0.0
+
+
+@dataclass(frozen=True)
+class NaoModel:
+    """Per link (``torso``, then per leg ``thigh``, ``shank``, ``foot``) its parts; joint
+    positions relative to the parent link's joint (the torso's reference is its centre)."""
+
+    torso: tuple[Part, ...]
+    thigh: tuple[Part, ...]
+    shank: tuple[Part, ...]
+    foot: tuple[Part, ...]
+    hip_offset: tuple[float, float, float]  # from the torso centre, left leg (+y); right mirrors
+    knee_offset: tuple[float, float, float]
+    ankle_offset: tuple[float, float, float]
+    sole_below_ankle: float
+
+    def parts(self) -> list[Part]:
+        return [*self.torso, *(p for _ in range(2) for p in (*self.thigh, *self.shank, *self.foot))]
+
+    @property
+    def total_mass(self) -> float:
+        return float(sum(p.mass for p in self.parts()))
+
+    @property
+    def standing_height(self) -> float:
+        """Sole to the top of the head, legs straight (m)."""
+        head = max(p.centre[2] + p.radius for p in self.torso)
+        legs = -self.hip_offset[2] - self.knee_offset[2] - self.ankle_offset[2] + self.sole_below_ankle
+        return float(head + legs)
+
+
+def nao_model() -> NaoModel:
+    """SimSpark's nao (naoleg.rsg, naorobottypes.rb type 0; masses cross-checked with magmapy)."""
+    half_torso = 0.09
+    torso = (
+        Part("torso", 1.2171, (0.0, 0.0, 0.0), box=(0.10, 0.10, 0.18)),
+        Part("neck", 0.05, (0.0, 0.0, half_torso + 0.0)),
+        Part("head", 0.35, (0.0, 0.0, 0.22 - 0.065), radius=0.065),  # head top 0.22 above the centre
+        # arms hanging at the sides: shoulder, upper arm, elbow, lower arm (each side)
+        *(
+            Part(f"{side}_{name}", m, (0.0, y, z))
+            for side, y in (("l", 0.098), ("r", -0.098))
+            for name, m, z in (
+                ("shoulder", 0.07, 0.075),
+                ("upper_arm", 0.15, 0.03),
+                ("elbow", 0.035, -0.015),
+                ("lower_arm", 0.2, -0.07),
+            )
+        ),
+        # hip yaw-pitch and hip roll parts sit at the hip axes (their joints are fixed)
+        *(Part(f"{side}_hip", 0.09 + 0.125, (-0.01, y, -0.115)) for side, y in (("l", 0.055), ("r", -0.055))),
+    )
+    thigh = (Part("thigh", 0.275, (0.0, 0.0, -0.04), box=(0.07, 0.07, 0.14)),)
+    shank = (Part("shank", 0.225, (0.0, 0.0, -0.045), box=(0.08, 0.07, 0.11)),)
+    foot = (
+        Part("foot", 0.2, (0.0, 0.0, -0.04), box=(0.16, 0.08, 0.02)),
+        Part("ankle", 0.125, (0.0, 0.0, 0.0)),
+    )
+    return NaoModel(torso, thigh, shank, foot, hip_offset=(-0.01, 0.055, -0.115), knee_offset=(0.0, 0.0, -0.12),
+                    ankle_offset=(0.0, 0.0, -0.10), sole_below_ankle=0.05)  # fmt: skip
+
+
+def _centre_of_mass(parts: tuple[Part, ...]) -> np.ndarray:
+    masses = np.array([p.mass for p in parts])
+    return (masses[:, None] * np.array([p.centre for p in parts])).sum(axis=0) / masses.sum()
+
+
+@dataclass(frozen=True)
+class HumanoidSettings:
+    """Task and simulation settings (units: s, Hz, deg, rad/s, m, N m)."""
+
+    control_s: float = 0.02  # SimSpark's 20 ms server cycle: one decision per cycle
+    episode_s: float = 120.0  # the paper's episode length
+    physics_hz: float = 100.0  # two physics steps per control cycle
+    solver_iterations: int = 10
+    joint_force: float = 10.0  # position motor torque limit, N m
+    joint_gain: float = 0.3  # PyBullet position gain of the motors
+    start_lean_deg: float = 20.0  # start: lean ~ U[-20, 20] deg at the ankle
+    goal_pitch_deg: float = 2.0
+    goal_rate: float = 0.2
+    fall_pitch_deg: float = 50.0
+    fall_height: float = 0.2  # torso centre height (m) below which the robot has fallen
+    after_goal: str = "restart"
+    after_fall: str = "restart"
+    gui: bool = False  # a PyBullet window instead of DIRECT (needs a display)
+
+    def __post_init__(self) -> None:
+        for name in ("after_goal", "after_fall"):
+            if getattr(self, name) not in AFTER:
+                raise ValueError(f"unknown {name} {getattr(self, name)!r}; expected one of {AFTER}")
+        positive = ("control_s", "episode_s", "physics_hz", "joint_force", "joint_gain", "goal_pitch_deg",
+                    "goal_rate", "fall_pitch_deg", "fall_height")  # fmt: skip
+        for name in positive:
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {value!r}")
+        if not 0 <= self.start_lean_deg <= 45:
+            raise ValueError("start_lean_deg must lie in [0, 45]")
+        if self.solver_iterations < 1:
+            raise ValueError("solver_iterations must be >= 1")
+        steps = self.control_s * self.physics_hz
+        if abs(steps - round(steps)) > 1e-9 or round(steps) < 1:
+            raise ValueError("physics_hz * control_s must be a whole number of physics steps >= 1")
+
+    @property
+    def physics_steps(self) -> int:
+        return round(self.control_s * self.physics_hz)
+
+    @property
+    def max_steps(self) -> int:
+        return round(self.episode_s / self.control_s)
+
+    @classmethod
+    def from_options(cls, options: dict | None) -> HumanoidSettings:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(options or {}) - known)
+        if unknown:
+            raise ValueError(f"unknown humanoid setting(s) {unknown}; known: {sorted(known)}")
+        return replace(cls(), **(options or {}))
+
+
+class Humanoid:
+    """``num_trials`` humanoids in one PyBullet world, stepped in lockstep (``l3_sim.core.domain``).
+
+    The PyBullet client belongs to this object: ``close()`` (or garbage collection) disconnects it.
+    """
+
+    name = "humanoid"
+    state_names = STATE_NAMES
+    action_names = ACTION_NAMES
+    joint_names = tuple(f"{side}_{j}_pitch" for side in ("left", "right") for j in JOINTS)
+
+    def __init__(self, num_trials: int = 1, seed: int | None = None, settings: HumanoidSettings | None = None):
+        import pybullet
+        from pybullet_utils.bullet_client import BulletClient
+
+        if num_trials < 1:
+            raise ValueError("num_trials must be >= 1")
+        self.num_trials = num_trials
+        self.settings = s = settings or HumanoidSettings()
+        self.seed = seed
+        self.model = nao_model()
+        self._pb = pybullet
+        self._client = BulletClient(connection_mode=pybullet.GUI if s.gui else pybullet.DIRECT)
+        c = self._client
+        c.setGravity(0, 0, -9.81)
+        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / s.physics_hz, numSolverIterations=s.solver_iterations,
+                                    deterministicOverlappingPairs=1)  # fmt: skip
+        ground = c.createMultiBody(0, c.createCollisionShape(pybullet.GEOM_PLANE))
+        c.setCollisionFilterGroupMask(ground, -1, GROUND_GROUP, GROUND_GROUP | ROBOT_GROUP)
+        c.changeDynamics(ground, -1, lateralFriction=1.0)
+        self._spacing = 1.0  # m between robots along y (they never touch: collisions are filtered)
+        self._robots = [self._build(i) for i in range(num_trials)]
+        self._motor_joints = list(range(6))  # left hip, knee, ankle, right hip, knee, ankle
+        limits = np.array([JOINT_LIMITS_DEG[j] for j in JOINTS]) * DEG
+        self._low, self._high = limits[:, 0], limits[:, 1]
+        self.state_low = np.array([self._low[2], self._low[1], self._low[0], -np.pi, -50.0])
+        self.state_high = np.array([self._high[2], self._high[1], self._high[0], np.pi, 50.0])
+        self._deltas = np.zeros((len(ACTION_NAMES), 3))
+        for a, name in enumerate(ACTION_NAMES):
+            if name in ACTION_DELTAS:
+                joint, delta = ACTION_DELTAS[name]
+                self._deltas[a, joint] = delta * DEG
+        self.reset(seed)
+
+    # -- model -------------------------------------------------------------------------------
+    def _build(self, index: int) -> int:
+        """One robot as a PyBullet multibody: the torso as base, per leg thigh, shank, foot."""
+        c, pb, m = self._client, self._pb, self.model
+
+        def shapes(parts: tuple[Part, ...], colour) -> tuple[int, int]:
+            """Collision and visual shapes of a link's solid parts, placed relative to its joint."""
+            solid = [p for p in parts if p.box is not None or p.radius > 0]
+            kinds = [pb.GEOM_BOX if p.box is not None else pb.GEOM_SPHERE for p in solid]
+            half = [[b / 2 for b in p.box] if p.box is not None else [0, 0, 0] for p in solid]
+            radii = [p.radius for p in solid]
+            where = [list(p.centre) for p in solid]
+            col = c.createCollisionShapeArray(kinds, radii=radii, halfExtents=half, collisionFramePositions=where)
+            vis = c.createVisualShapeArray(kinds, radii=radii, halfExtents=half, visualFramePositions=where,
+                                           rgbaColors=[colour] * len(solid))  # fmt: skip
+            return col, vis
+
+        # every link frame sits at its joint (the torso's at its centre); masses at their centres
+        links = {"torso": m.torso, "thigh": m.thigh, "shank": m.shank, "foot": m.foot}
+        com = {name: list(_centre_of_mass(parts)) for name, parts in links.items()}
+        masses = {name: sum(p.mass for p in parts) for name, parts in links.items()}
+        grey, blue = [0.75, 0.75, 0.8, 1.0], [0.25, 0.4, 0.8, 1.0]
+        base_col, base_vis = shapes(m.torso, grey)
+        leg = {name: shapes(links[name], blue) for name in ("thigh", "shank", "foot")}
+        link_masses, cols, viss, positions, inertial, parents = [], [], [], [], [], []
+        for side in (1.0, -1.0):
+            hip = [m.hip_offset[0], side * m.hip_offset[1], m.hip_offset[2]]
+            for k, (name, offset) in enumerate((("thigh", hip), ("shank", m.knee_offset), ("foot", m.ankle_offset))):
+                link_masses.append(masses[name])
+                cols.append(leg[name][0])
+                viss.append(leg[name][1])
+                positions.append(list(offset))
+                inertial.append(com[name])
+                # createMultiBody's parent indices: 0 the base, k + 1 the k-th link
+                parents.append(0 if k == 0 else len(link_masses) - 1)
+        body = c.createMultiBody(
+            baseMass=masses["torso"],
+            baseCollisionShapeIndex=base_col,
+            baseVisualShapeIndex=base_vis,
+            basePosition=[0.0, index * self._spacing, 1.0],
+            baseInertialFramePosition=com["torso"],
+            linkMasses=link_masses,
+            linkCollisionShapeIndices=cols,
+            linkVisualShapeIndices=viss,
+            linkPositions=positions,
+            linkOrientations=[[0, 0, 0, 1]] * 6,
+            linkInertialFramePositions=inertial,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 6,
+            linkParentIndices=parents,
+            linkJointTypes=[pb.JOINT_REVOLUTE] * 6,
+            linkJointAxis=[[0, -1, 0]] * 6,
+        )
+        for link in range(-1, 6):
+            c.setCollisionFilterGroupMask(body, link, ROBOT_GROUP, GROUND_GROUP)
+            c.changeDynamics(body, link, lateralFriction=1.0, linearDamping=0.0, angularDamping=0.0)
+        return body
+
+    # -- the Domain protocol -----------------------------------------------------------------
+    def reset(self, seed: int | None = None) -> ResetResult:
+        if seed is not None:
+            self.seed = seed
+        self._streams = trial_streams(self.seed, self.num_trials)
+        self._targets = np.zeros((self.num_trials, 3))
+        self._steps = np.zeros(self.num_trials, dtype=np.int64)
+        self._state = np.zeros((self.num_trials, len(STATE_NAMES)))
+        self._start(np.arange(self.num_trials))
+        return ResetResult(self._state.copy())
+
+    def _start(self, trials: np.ndarray) -> None:
+        """Stand the robots of ``trials`` up straight, the whole body leaning at the ankle."""
+        c, m, s = self._client, self.model, self.settings
+        ankle_in_torso = np.add(np.add(m.hip_offset, m.knee_offset), m.ankle_offset) * [1.0, 0.0, 1.0]
+        torso_com = _centre_of_mass(m.torso)
+        for i in trials:
+            lean = float(self._streams[int(i)].uniform(-s.start_lean_deg, s.start_lean_deg)) * DEG
+            # the body rotates about the ankle axis (pitch +lean = forward), feet flat on the ground
+            rot = np.array([[np.cos(lean), 0, np.sin(lean)], [0, 1, 0], [-np.sin(lean), 0, np.cos(lean)]])
+            ankle = np.array([0.0, i * self._spacing, m.sole_below_ankle])
+            centre = ankle - rot @ ankle_in_torso
+            c.resetBasePositionAndOrientation(self._robots[i], list(centre + rot @ torso_com),
+                                              c.getQuaternionFromEuler([0.0, lean, 0.0]))  # fmt: skip
+            c.resetBaseVelocity(self._robots[i], [0, 0, 0], [0, 0, 0])
+            self._targets[i] = [0.0, 0.0, lean]  # hip, knee, ankle
+            for leg in (0, 3):
+                for j in range(3):
+                    c.resetJointState(self._robots[i], leg + j, self._targets[i, j], 0.0)
+            self._command(int(i))
+            self._steps[i] = 0
+        self._measure(trials)
+
+    def _command(self, i: int) -> None:
+        s = self.settings
+        target = list(self._targets[i]) * 2
+        self._client.setJointMotorControlArray(self._robots[i], self._motor_joints, self._pb.POSITION_CONTROL,
+                                               targetPositions=target, forces=[s.joint_force] * 6,
+                                               positionGains=[s.joint_gain] * 6)  # fmt: skip
+
+    def _measure(self, trials) -> None:
+        c = self._client
+        for i in trials:
+            body = self._robots[int(i)]
+            joints = c.getJointStates(body, [0, 1, 2])
+            _, orn = c.getBasePositionAndOrientation(body)
+            _, ang = c.getBaseVelocity(body)
+            pitch = c.getEulerFromQuaternion(orn)[1]
+            self._state[i] = [joints[2][0], joints[1][0], joints[0][0], pitch, ang[1]]
+
+    def _standing_and_balanced(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per trial: fallen, and at the goal (upright, slow, standing)."""
+        s, c = self.settings, self._client
+        heights = np.array([c.getBasePositionAndOrientation(b)[0][2] for b in self._robots])
+        pitch, rate = self._state[:, 3], self._state[:, 4]
+        fallen = (np.abs(pitch) > s.fall_pitch_deg * DEG) | (heights < s.fall_height)
+        goal = ~fallen & (np.abs(pitch) <= s.goal_pitch_deg * DEG) & (np.abs(rate) <= s.goal_rate)
+        return fallen, goal
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        acts = validate_actions(actions, self.num_trials, len(ACTION_NAMES))
+        n, s = self.num_trials, self.settings
+        moving = np.flatnonzero(acts >= 0)
+        for i in moving:
+            a = acts[i]
+            if ACTION_NAMES[a] != "none":
+                self._targets[i] = np.clip(self._targets[i] + self._deltas[a], self._low, self._high)
+                self._command(int(i))
+        for _ in range(s.physics_steps):
+            self._client.stepSimulation()
+        self._measure(range(n))
+        fallen, goal = self._standing_and_balanced()
+        rewards = np.where(goal, 1.0, -1.0)
+        rewards[acts < 0] = 0.0
+        self._steps[moving] += 1
+        held = acts < 0
+        final = self._state.copy()
+        ends_at_goal = goal & ~held & (s.after_goal == "end")
+        ends_fallen = fallen & ~held & (s.after_fall == "end")
+        terminated = ends_at_goal | ends_fallen
+        truncated = ~terminated & ~held & (self._steps >= s.max_steps)
+        restart = (goal & ~held) | (fallen & ~held) | truncated
+        if restart.any():
+            kept = self._steps.copy()
+            self._start(np.flatnonzero(restart))
+            continuing = restart & ~terminated & ~truncated
+            self._steps[continuing] = kept[continuing]  # a restart inside the episode keeps its clock
+        return StepResult(self._state.copy(), final, rewards, terminated, truncated)
+
+    # -- extras the sim node uses when present -------------------------------------------------
+    def joint_positions(self) -> np.ndarray:
+        """Measured joint angles (rad) per trial, in ``joint_names`` order (N, 6)."""
+        c = self._client
+        return np.array([[js[0] for js in c.getJointStates(b, self._motor_joints)] for b in self._robots])
+
+    def torso_poses(self) -> np.ndarray:
+        """Per trial the torso's position (m) and orientation quaternion (x, y, z, w), (N, 7)."""
+        c = self._client
+        return np.array([np.r_[pose[0], pose[1]] for pose in map(c.getBasePositionAndOrientation, self._robots)])
+
+    def render(self, trial: int = 0, width: int = 480, height: int = 360) -> np.ndarray:
+        """An offscreen RGB picture (height, width, 3) of one robot, seen from its left side."""
+        c = self._client
+        pos, _ = c.getBasePositionAndOrientation(self._robots[trial])
+        view = c.computeViewMatrixFromYawPitchRoll([pos[0], pos[1], 0.3], 1.2, 0.0, -5.0, 0.0, 2)
+        proj = c.computeProjectionMatrixFOV(45.0, width / height, 0.05, 5.0)
+        _, _, rgba, _, _ = c.getCameraImage(width, height, view, proj, renderer=self._pb.ER_TINY_RENDERER)
+        return np.asarray(rgba, dtype=np.uint8).reshape(height, width, 4)[:, :, :3]
+
+    def close(self) -> None:
+        if getattr(self, "_client", None) is not None:
+            self._client.disconnect()
+            self._client = None
+
+    def __del__(self) -> None:
+        with contextlib.suppress(Exception):  # interpreter shutdown may have removed pybullet
+            self.close()
+
+
+def humanoid(num_trials: int = 1, seed: int | None = None, **options) -> Humanoid:
+    """The paper's humanoid stabilisation task (state ankle, knee, hip, torso pitch and rate)."""
+    return Humanoid(num_trials, seed, HumanoidSettings.from_options(options))
