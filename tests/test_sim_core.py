@@ -82,10 +82,18 @@ def test_random_starts_are_seeded_per_trial():
     assert ((a[:, 0] >= -1.2) & (a[:, 0] <= 0.6)).all()
 
 
+RANDOM_STARTS = {  # each registered domain with its random start setting
+    "mountain_car_2d": {"start": "gym"},
+    "mountain_car_3d": {"start": "gym"},
+    "acrobot": {"start": "uniform"},
+    "humanoid": {},  # always a random lean
+}
+
+
 @pytest.mark.parametrize("name", sorted(DOMAINS))
 def test_registered_domains_are_deterministic(name):
     def rollout():
-        env = make_domain(name, 4, seed=3, start="gym")
+        env = make_domain(name, 4, seed=3, **RANDOM_STARTS[name])
         rng = np.random.default_rng(5)
         out = [env.reset().states]
         for _ in range(200):

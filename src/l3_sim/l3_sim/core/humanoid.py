@@ -55,6 +55,7 @@ JOINT_LIMITS_DEG = {"hip": (-25.0, 100.0), "knee": (-130.0, 1.0), "ankle": (-45.
 ACTION_DELTAS = {"hip+": (0, 0.5), "hip-": (0, -0.5), "knee+": (1, 0.5), "knee-": (1, -0.5),
                  "ankle+": (2, 0.5), "ankle-": (2, -0.5)}  # fmt: skip
 AFTER = ("restart", "end")
+LEGS = ("merged", "two")
 GROUND_GROUP, ROBOT_GROUP = 1, 2  # collision filter bits: robots touch the ground, not each other
 
 
@@ -151,12 +152,17 @@ class HumanoidSettings:
     fall_height: float = 0.2  # torso centre height (m) below which the robot has fallen
     after_goal: str = "restart"
     after_fall: str = "restart"
+    # merged: one sagittal leg carrying both legs' masses, its foot as wide as the stance (exact
+    # for left = right commands without roll, half the contacts and links) | two: both legs
+    legs: str = "merged"
     gui: bool = False  # a PyBullet window instead of DIRECT (needs a display)
 
     def __post_init__(self) -> None:
         for name in ("after_goal", "after_fall"):
             if getattr(self, name) not in AFTER:
                 raise ValueError(f"unknown {name} {getattr(self, name)!r}; expected one of {AFTER}")
+        if self.legs not in LEGS:
+            raise ValueError(f"unknown legs {self.legs!r}; expected one of {LEGS}")
         positive = ("control_s", "episode_s", "physics_hz", "joint_force", "joint_gain", "goal_pitch_deg",
                     "goal_rate", "fall_pitch_deg", "fall_height")  # fmt: skip
         for name in positive:
@@ -219,8 +225,10 @@ class Humanoid:
         c.setCollisionFilterGroupMask(ground, -1, GROUND_GROUP, GROUND_GROUP | ROBOT_GROUP)
         c.changeDynamics(ground, -1, lateralFriction=1.0)
         self._spacing = 1.0  # m between robots along y (they never touch: collisions are filtered)
+        self._legs = 1 if s.legs == "merged" else 2  # joints: hip, knee, ankle per leg
+        self._motor_joints = list(range(3 * self._legs))
         self._robots = [self._build(i) for i in range(num_trials)]
-        self._motor_joints = list(range(6))  # left hip, knee, ankle, right hip, knee, ankle
+
         limits = np.array([JOINT_LIMITS_DEG[j] for j in JOINTS]) * DEG
         self._low, self._high = limits[:, 0], limits[:, 1]
         self.state_low = np.array([self._low[2], self._low[1], self._low[0], -np.pi, -50.0])
@@ -251,13 +259,23 @@ class Humanoid:
 
         # every link frame sits at its joint (the torso's at its centre); masses at their centres
         links = {"torso": m.torso, "thigh": m.thigh, "shank": m.shank, "foot": m.foot}
+        sides = (1.0, -1.0)
+        if self._legs == 1:  # both legs as one in the sagittal plane: masses doubled, shapes as wide
+            width = 2 * m.hip_offset[1]  # as the stance, so the merged foot covers both feet
+
+            def merged(part: Part) -> Part:
+                box = None if part.box is None else (part.box[0], part.box[1] + width, part.box[2])
+                return replace(part, mass=2 * part.mass, box=box)
+
+            links.update({k: tuple(map(merged, links[k])) for k in ("thigh", "shank", "foot")})
+            sides = (0.0,)
         com = {name: list(_centre_of_mass(parts)) for name, parts in links.items()}
         masses = {name: sum(p.mass for p in parts) for name, parts in links.items()}
         grey, blue = [0.75, 0.75, 0.8, 1.0], [0.25, 0.4, 0.8, 1.0]
         base_col, base_vis = shapes(m.torso, grey)
         leg = {name: shapes(links[name], blue) for name in ("thigh", "shank", "foot")}
         link_masses, cols, viss, positions, inertial, parents = [], [], [], [], [], []
-        for side in (1.0, -1.0):
+        for side in sides:
             hip = [m.hip_offset[0], side * m.hip_offset[1], m.hip_offset[2]]
             for k, (name, offset) in enumerate((("thigh", hip), ("shank", m.knee_offset), ("foot", m.ankle_offset))):
                 link_masses.append(masses[name])
@@ -277,15 +295,17 @@ class Humanoid:
             linkCollisionShapeIndices=cols,
             linkVisualShapeIndices=viss,
             linkPositions=positions,
-            linkOrientations=[[0, 0, 0, 1]] * 6,
+            linkOrientations=[[0, 0, 0, 1]] * len(link_masses),
             linkInertialFramePositions=inertial,
-            linkInertialFrameOrientations=[[0, 0, 0, 1]] * 6,
+            linkInertialFrameOrientations=[[0, 0, 0, 1]] * len(link_masses),
             linkParentIndices=parents,
-            linkJointTypes=[pb.JOINT_REVOLUTE] * 6,
-            linkJointAxis=[[0, -1, 0]] * 6,
+            linkJointTypes=[pb.JOINT_REVOLUTE] * len(link_masses),
+            linkJointAxis=[[0, -1, 0]] * len(link_masses),
         )
-        for link in range(-1, 6):
-            c.setCollisionFilterGroupMask(body, link, ROBOT_GROUP, GROUND_GROUP)
+        for link in range(-1, len(link_masses)):
+            # only the feet touch the ground (a fall is detected from the torso, before it lands)
+            touches = link % 3 == 2
+            c.setCollisionFilterGroupMask(body, link, ROBOT_GROUP if touches else 0, GROUND_GROUP if touches else 0)
             c.changeDynamics(body, link, lateralFriction=1.0, linearDamping=0.0, angularDamping=0.0)
         return body
 
@@ -315,7 +335,7 @@ class Humanoid:
                                               c.getQuaternionFromEuler([0.0, lean, 0.0]))  # fmt: skip
             c.resetBaseVelocity(self._robots[i], [0, 0, 0], [0, 0, 0])
             self._targets[i] = [0.0, 0.0, lean]  # hip, knee, ankle
-            for leg in (0, 3):
+            for leg in range(0, 3 * self._legs, 3):
                 for j in range(3):
                     c.resetJointState(self._robots[i], leg + j, self._targets[i, j], 0.0)
             self._command(int(i))
@@ -324,10 +344,11 @@ class Humanoid:
 
     def _command(self, i: int) -> None:
         s = self.settings
-        target = list(self._targets[i]) * 2
+        n = len(self._motor_joints)
         self._client.setJointMotorControlArray(self._robots[i], self._motor_joints, self._pb.POSITION_CONTROL,
-                                               targetPositions=target, forces=[s.joint_force] * 6,
-                                               positionGains=[s.joint_gain] * 6)  # fmt: skip
+                                               targetPositions=list(self._targets[i]) * self._legs,
+                                               forces=[s.joint_force * (2 // self._legs)] * n,
+                                               positionGains=[s.joint_gain] * n)  # fmt: skip
 
     def _measure(self, trials) -> None:
         c = self._client
@@ -380,9 +401,11 @@ class Humanoid:
 
     # -- extras the sim node uses when present -------------------------------------------------
     def joint_positions(self) -> np.ndarray:
-        """Measured joint angles (rad) per trial, in ``joint_names`` order (N, 6)."""
+        """Measured joint angles (rad) per trial, in ``joint_names`` order (N, 6); a merged leg
+        gives both sides its angles."""
         c = self._client
-        return np.array([[js[0] for js in c.getJointStates(b, self._motor_joints)] for b in self._robots])
+        angles = np.array([[js[0] for js in c.getJointStates(b, self._motor_joints)] for b in self._robots])
+        return np.tile(angles, (1, 2)) if self._legs == 1 else angles
 
     def torso_poses(self) -> np.ndarray:
         """Per trial the torso's position (m) and orientation quaternion (x, y, z, w), (N, 7)."""

@@ -6,12 +6,14 @@ from collections.abc import Callable
 
 from l3_sim.core.acrobot import acrobot
 from l3_sim.core.domain import Domain
+from l3_sim.core.humanoid import humanoid
 from l3_sim.core.mountain_car import mountain_car_2d, mountain_car_3d
 
 DOMAINS: dict[str, Callable[..., Domain]] = {
     "mountain_car_2d": mountain_car_2d,
     "mountain_car_3d": mountain_car_3d,
     "acrobot": acrobot,
+    "humanoid": humanoid,  # PyBullet, imported when one is made
 }
 
 

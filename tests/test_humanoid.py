@@ -1,0 +1,96 @@
+"""The PyBullet humanoid of Experiment 2: the model against the published figures, the task."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from l3_sim.core import make_domain
+from l3_sim.core.humanoid import ACTION_NAMES, DEG, nao_model
+
+pytest.importorskip("pybullet")
+
+# SimSpark nao (domain-specs.md 5.2): body masses of naoleg.rsg / naorobottypes.rb type 0, kg
+PUBLISHED_MASSES = {"torso": 1.2171, "neck": 0.05, "head": 0.35, "shoulder": 0.07, "upper_arm": 0.15,
+                    "elbow": 0.035, "lower_arm": 0.2, "hip1": 0.09, "hip2": 0.125, "thigh": 0.275,
+                    "shank": 0.225, "ankle": 0.125, "foot": 0.2}  # fmt: skip
+PER_SIDE = {"shoulder", "upper_arm", "elbow", "lower_arm", "hip1", "hip2", "thigh", "shank", "ankle", "foot"}
+
+
+def total_published_mass() -> float:
+    return sum(m * (2 if name in PER_SIDE else 1) for name, m in PUBLISHED_MASSES.items())
+
+
+@pytest.mark.parametrize("legs", ["merged", "two"])
+def test_model_mass_and_height_match_the_published_nao(legs):
+    model = nao_model()
+    assert model.total_mass == pytest.approx(total_published_mass()) == pytest.approx(4.6071)
+    assert model.standing_height == pytest.approx(0.605)  # the paper: "57 cm high, around 4.5 kg"
+    env = make_domain("humanoid", 2, 0, legs=legs, start_lean_deg=0.0)
+    c = env._client
+    for body in env._robots:  # what PyBullet simulates carries the same mass and stands as tall
+        links = range(-1, c.getNumJoints(body))
+        assert sum(c.getDynamicsInfo(body, link)[0] for link in links) == pytest.approx(4.6071)
+        boxes = [c.getAABB(body, link) for link in links]
+        assert min(b[0][2] for b in boxes) == pytest.approx(0.0, abs=1e-9)
+        assert max(b[1][2] for b in boxes) == pytest.approx(0.605, abs=1e-6)
+    env.close()
+
+
+def test_start_leans_the_body_at_the_ankle_with_the_feet_flat():
+    env = make_domain("humanoid", 20, 3)
+    states = env.reset().states
+    lean = states[:, 0]
+    assert (np.abs(lean) <= 20 * DEG).all() and lean.std() > 5 * DEG  # U[-20, 20] deg
+    np.testing.assert_allclose(states[:, 3], lean, atol=1e-9)  # torso pitch = ankle + knee + hip
+    assert (states[:, 1:3] == 0).all()
+    c = env._client
+    for body in env._robots:  # the feet stay flat
+        assert c.getEulerFromQuaternion(c.getLinkState(body, 2)[5])[1] == pytest.approx(0.0, abs=1e-9)
+    env.close()
+
+
+def test_the_same_seed_gives_the_same_run():
+    runs = []
+    for _ in range(2):
+        env = make_domain("humanoid", 3, 11)
+        actions = np.random.default_rng(0).integers(0, len(ACTION_NAMES), (60, 3))
+        runs.append(np.array([env.step(a).final_states for a in actions]))
+        env.close()
+    np.testing.assert_array_equal(runs[0], runs[1])
+
+
+@pytest.mark.parametrize("after_fall", ["end", "restart"])
+def test_a_fall_is_detected_and_ends_or_restarts_the_robot(after_fall):
+    seed = next(k for k in range(100) if make_domain("humanoid", 1, k).reset().states[0, 0] > 15 * DEG)
+    env = make_domain("humanoid", 1, seed, after_fall=after_fall)
+    fell = None
+    for t in range(300):
+        r = env.step(np.array([ACTION_NAMES.index("ankle+")]))  # lean ever further forward
+        if abs(r.final_states[0, 3]) > 50 * DEG:
+            fell = t
+            break
+    assert fell is not None, "leaning ever further forward never fell"
+    assert r.rewards[0] == -1.0 and not r.truncated[0]
+    assert bool(r.terminated[0]) == (after_fall == "end")
+    assert abs(r.states[0, 3]) <= 20 * DEG  # a new start, leaning at most 20 deg
+    assert env._steps[0] == (0 if after_fall == "end" else fell + 1)  # a restart keeps the episode's clock
+    env.close()
+
+
+def test_bad_settings_are_refused_with_a_reason():
+    refused = [
+        ({"after_goal": "stay"}, "after_goal"),
+        ({"legs": "four"}, "legs"),
+        ({"physics_hz": 75.0}, "whole number"),
+        ({"goal_pitch_deg": float("nan")}, "goal_pitch_deg"),
+        ({"start_lean_deg": 90.0}, "start_lean_deg"),
+        ({"wings": 2}, "unknown humanoid setting"),
+    ]
+    for bad, match in refused:
+        with pytest.raises(ValueError, match=match):
+            make_domain("humanoid", 1, 0, **bad)
+    env = make_domain("humanoid", 2, 0)
+    with pytest.raises(ValueError, match="out of range"):
+        env.step(np.array([0, 7]))
+    env.close()
