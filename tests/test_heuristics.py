@@ -14,7 +14,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from l3_agent.core.heuristics import CaseHeuristic, StateRuleHeuristic, mountain_car_3d_velocity_rules
+from l3_agent.core.heuristics import (
+    CaseHeuristic,
+    StateRuleHeuristic,
+    humanoid_hip_rules,
+    mountain_car_3d_velocity_rules,
+)
 from l3_casebase.core import CaseBase, retrieve
 
 LEFT, NEUTRAL, RIGHT = 0, 1, 2  # 2D actions
@@ -84,3 +89,20 @@ def test_hand_coded_rule_mask_eq13(state, favoured):
     heuristic = StateRuleHeuristic(mountain_car_3d_velocity_rules(), num_actions=5)
     mask = heuristic.mask(np.array([state]))
     assert {TARGET[a] for a in np.flatnonzero(mask[0])} == favoured
+
+
+# Eq. 15 (HAQL on the humanoid): HipPitch > 0 favours hip-, HipPitch < 0 favours hip+, 0 nothing
+HUMANOID_ACTIONS = ("hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none")
+HIP_RULES = [
+    ((0.1, -0.2, 0.05, 0.0, 0.0), {"hip-"}),
+    ((0.1, -0.2, -0.05, 0.0, 0.0), {"hip+"}),
+    ((0.1, -0.2, 0.0, 0.0, 0.0), set()),
+    ((-0.3, 0.0, 1e-9, 0.2, 0.0), {"hip-"}),
+]
+
+
+@pytest.mark.parametrize(("state", "favoured"), HIP_RULES)
+def test_hand_coded_rule_mask_eq15(state, favoured):
+    heuristic = StateRuleHeuristic(humanoid_hip_rules(), num_actions=7, kind="advantage")
+    mask = heuristic.mask(np.array([state]))
+    assert {HUMANOID_ACTIONS[a] for a in np.flatnonzero(mask[0])} == favoured

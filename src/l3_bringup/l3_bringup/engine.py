@@ -48,7 +48,8 @@ class HeuristicKernel(NamedTuple):
     type: int
     kind: int  # index into td.HEURISTIC_KINDS
     rule_index: np.ndarray
-    rule_below: np.ndarray
+    rule_sign: np.ndarray
+    rule_bound: np.ndarray
     rule_action: np.ndarray
     tree: object  # l3_casebase.core.index.CaseTree
     grid: object  # l3_casebase.core.index.CaseGrid
@@ -95,7 +96,8 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
         type=NO_HEURISTIC,
         kind=0,
         rule_index=_EMPTY_I,
-        rule_below=_EMPTY_F,
+        rule_sign=_EMPTY_F,
+        rule_bound=_EMPTY_F,
         rule_action=_EMPTY_I,
         tree=dummy,
         grid=NO_GRID,
@@ -110,9 +112,9 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
         return HeuristicKernel(**base)
     base["kind"] = HEURISTIC_KINDS.index(source.kind)
     if isinstance(source, StateRuleHeuristic):
-        index, below, action = source.arrays()
-        return HeuristicKernel(**{**base, "type": STATE_RULES, "rule_index": index, "rule_below": below,
-                                  "rule_action": action})  # fmt: skip
+        index, sign, bound, action = source.arrays()
+        return HeuristicKernel(**{**base, "type": STATE_RULES, "rule_index": index, "rule_sign": sign,
+                                  "rule_bound": bound, "rule_action": action})  # fmt: skip
     assert isinstance(source, CaseHeuristic) and case_base is not None
     width = len(job.tile_coding.tile_widths)
     probe = np.zeros((1, width))
@@ -149,7 +151,7 @@ def _mask_for(i, state, hk, sched, srule, mask_row, point, stack):
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
         mask_row.fill(False)
     elif hk.type == STATE_RULES:
-        rule_mask_row(state, hk.rule_index, hk.rule_below, hk.rule_action, mask_row)
+        rule_mask_row(state, hk.rule_index, hk.rule_sign, hk.rule_bound, hk.rule_action, mask_row)
     else:
         _case_mask(state, hk, mask_row, point, stack)
 

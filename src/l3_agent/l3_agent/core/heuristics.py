@@ -8,8 +8,10 @@ A heuristic source turns a batch of states into a boolean mask of favoured actio
   the actions acting on the matched projection qualify, and only the first of them (the
   authors' learn3D: west before east, south before north). A case whose source action is
   mapped to by no qualifying action gives no heuristic.
-* ``StateRuleHeuristic`` -- hand-coded HA-SARSA(lambda) rules such as Eq. 13 ("if x_dot < 0
-  favour west; if y_dot < 0 favour south"), of kind ``constant``.
+* ``StateRuleHeuristic`` -- hand-coded rules on one state variable each: Eq. 13 for
+  HA-SARSA(lambda) on the 3D mountain car ("if x_dot < 0 favour west; if y_dot < 0 favour
+  south", kind ``constant``), Eq. 15 for HAQL on the humanoid ("if HipPitch > 0 favour
+  -0.5 deg HipPitch; if HipPitch < 0 favour +0.5 deg", kind ``advantage``).
 """
 
 from __future__ import annotations
@@ -59,11 +61,12 @@ def case_mask_row(found, source_action, projection, target_to_source, action_pro
 
 
 @njit(cache=True, inline="always")
-def rule_mask_row(state, state_index, below, action, out):
-    """Eq. 13 for one state: ``out[action[k]]`` when ``state[state_index[k]] < below[k]``."""
+def rule_mask_row(state, state_index, sign, bound, action, out):
+    """Eqs. 13, 15 for one state: ``out[action[k]]`` when ``sign[k] state[state_index[k]] < bound[k]``
+    (``sign`` +1: the variable below its threshold; -1: above it, ``bound`` = sign x threshold)."""
     out.fill(False)
     for k in range(state_index.shape[0]):
-        if state[state_index[k]] < below[k]:
+        if sign[k] * state[state_index[k]] < bound[k]:
             out[action[k]] = True
 
 
@@ -74,9 +77,9 @@ def _case_masks(found, source_action, projection, target_to_source, action_proje
 
 
 @njit(cache=True)
-def _rule_masks(states, state_index, below, action, out):
+def _rule_masks(states, state_index, sign, bound, action, out):
     for i in range(out.shape[0]):
-        rule_mask_row(states[i], state_index, below, action, out[i])
+        rule_mask_row(states[i], state_index, sign, bound, action, out[i])
 
 
 @dataclass
@@ -120,9 +123,12 @@ class CaseHeuristic:
 
 @dataclass(frozen=True)
 class StateRule:
+    """Favour ``action`` when ``state[state_index]`` is below (or, ``above=True``, above) ``threshold``."""
+
     state_index: int
-    below: float  # the rule fires when state[state_index] < below
+    threshold: float
     action: int
+    above: bool = False
 
 
 @dataclass
@@ -131,11 +137,13 @@ class StateRuleHeuristic:
     num_actions: int
     kind: str = "constant"
 
-    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(state_index, below, action) of the rules, as ``rule_mask_row`` reads them."""
+    def arrays(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(state_index, sign, bound, action) of the rules, as ``rule_mask_row`` reads them."""
+        sign = np.array([-1.0 if r.above else 1.0 for r in self.rules])
         return (
             np.array([r.state_index for r in self.rules], dtype=np.int64),
-            np.array([r.below for r in self.rules], dtype=np.float64),
+            sign,
+            sign * np.array([r.threshold for r in self.rules], dtype=np.float64),
             np.array([r.action for r in self.rules], dtype=np.int64),
         )
 
@@ -147,9 +155,16 @@ class StateRuleHeuristic:
 
 def mountain_car_3d_velocity_rules() -> list[StateRule]:
     """Eq. 13: favour west when x_dot < 0 and south when y_dot < 0 (state x, x_dot, y, y_dot)."""
-    return [StateRule(state_index=1, below=0.0, action=1), StateRule(state_index=3, below=0.0, action=3)]
+    return [StateRule(state_index=1, threshold=0.0, action=1), StateRule(state_index=3, threshold=0.0, action=3)]
+
+
+def humanoid_hip_rules() -> list[StateRule]:
+    """Eq. 15: favour hip- (action 1) when HipPitch > 0 and hip+ (action 0) when HipPitch < 0
+    (humanoid state ankle, knee, hip, ...: HipPitch is index 2; actions hip+, hip-, ...)."""
+    return [StateRule(state_index=2, threshold=0.0, action=1, above=True), StateRule(2, 0.0, action=0)]
 
 
 HAND_CODED_RULES: dict[str, Callable[[], list[StateRule]]] = {
     "mountain_car_3d_velocity": mountain_car_3d_velocity_rules,
+    "humanoid_hip": humanoid_hip_rules,
 }
