@@ -52,5 +52,6 @@ def build_request(build, env, states, values, source_domain: str) -> BuildCaseBa
         dimension=len(env.state_names),
         sample_states=flat(states),
         sample_values=flat(values),
+        scope=[float(t) for t in build.scope],
         overwrite=True,
     )

@@ -104,6 +104,7 @@ class Experiment:
                 "trial": s["source"].get("case_trial", -1),
                 "seed": int(s["seed"]) + 1000 + i,
                 "samples": required_samples(c, cb["num_cases"], cb.get("best_q_variant", "paper")),
+                "scope": list(cb.get("scope") or []),
             }
             for i, c in enumerate(wanted)
         ]

@@ -67,6 +67,7 @@ def run_source(
             action_names=tuple(env.action_names),
             seed=build.seed,
             best_q_variant=build.best_q_variant,
+            scopes=np.asarray(build.scope) if build.scope else None,
         )
     return SourceOutput(result.curves, case_bases)
 

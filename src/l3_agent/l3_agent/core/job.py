@@ -31,7 +31,7 @@ def _build(cls, data: dict | None, where: str, rename: dict[str, str] | None = N
     unknown = sorted(set(data) - known)
     if unknown:
         raise ValueError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
-    for key in ("tile_widths", "input_order"):
+    for key in ("tile_widths", "input_order", "scope"):
         if isinstance(data.get(key), list):
             data[key] = tuple(data[key])
     return cls(**data)
@@ -71,6 +71,7 @@ class CaseBuildSpec:
     trial: int = -1  # which trial's weights (-1 = last, as the authors' loop over runs)
     seed: int = 0
     samples: int = 0  # states to sample and evaluate (the construction's need; see l3_casebase)
+    scope: tuple[float, ...] = ()  # per-attribute scope radii tau of every case (Eq. 14); () = unbounded
 
 
 @dataclass(frozen=True)
