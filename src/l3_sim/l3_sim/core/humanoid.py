@@ -142,9 +142,9 @@ class HumanoidSettings:
     control_s: float = 0.02  # SimSpark's 20 ms server cycle: one decision per cycle
     episode_s: float = 120.0  # the paper's episode length
     physics_hz: float = 100.0  # two physics steps per control cycle
-    solver_iterations: int = 10
+    solver_iterations: int = 20  # with 10 the position motors sag (a 4-deg lean fell in 1 s)
     joint_force: float = 10.0  # position motor torque limit, N m
-    joint_gain: float = 0.3  # PyBullet position gain of the motors
+    joint_gain: float = 1.0  # PyBullet position gain of the motors (0.3 lets the ankle give way)
     start_lean_deg: float = 20.0  # start: lean ~ U[-20, 20] deg at the ankle
     goal_pitch_deg: float = 2.0
     goal_rate: float = 0.2

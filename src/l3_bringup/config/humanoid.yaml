@@ -1,0 +1,82 @@
+# Experiment 2 of the paper (Sec. 5.2): Acrobot -> PyBullet humanoid stabilisation, full size.
+# The paper leaves most of this task open; every choice is a named key with its reason here and
+# in README ("Experiment 2"). l3_sim/core/humanoid.py documents the model and the task.
+experiment: humanoid
+seed: 0
+trials: 30
+
+source:                         # Stage 1: Q-learning on the Acrobot (Sec. 5.2: 10 000 episodes)
+  domain: acrobot
+  domain_options:
+    integrator: euler4          # the book's implementations | rk4 (gymnasium Acrobot-v1)
+    start: rest                 # (0, 0, 0, 0) as the paper | uniform
+    max_steps: 20000            # the paper's episode cap
+  episodes: 10000
+  # tabular Q-learning (the paper: "Q-learning", no discretisation given): one tiling cutting
+  # each variable into 6 intervals as Sutton (1996) did (+-pi, +-pi, +-4pi, +-9pi); with 10
+  # intervals the same learner did not settle within 2000 episodes (README)
+  learner: {algorithm: q_learning, alpha: 0.2, gamma: 1.0, epsilon: 0.0}
+  tile_coding: {num_tilings: 1, memory_size: 65536, num_actions: 3,
+                tile_widths: [1.0471975511965976, 1.0471975511965976, 4.1887902047863905, 9.42477796076938]}
+  case_trial: -1
+
+casebase:
+  num_cases: 500
+  construction: non_worst       # Sec. 5.2: random state-action samples, the state's worst action discarded
+  best_q_variant: paper
+  similarity: gaussian          # Eq. 14
+  # scope radii tau of every case (Eq. 14) over (theta1, theta2, dtheta1, dtheta2): 20 deg on the
+  # two angles the humanoid is read by (theta1 <-> ankle, theta2 <-> knee), velocities unbounded;
+  # with similarity >= 0.5 a case answers within about 17 deg, so 500 cases spread over the
+  # Acrobot's (2 pi)^2 angles leave about 3 candidates near any humanoid posture
+  scope: [0.349, 0.349, .inf, .inf]
+  threshold: 0.5                # Gaussian similarity >= 0.5 (the paper gives no value)
+
+mapping:                        # Stage 2: Hebbian mapping Acrobot -> humanoid (Table 5)
+  learning_rate: 0.9
+  # the paper gives no bias for Experiment 2; at 20 000 iterations the hip rows' weights are
+  # about +-1.2 and torque+/torque- leave a 0.2-0.3 imbalance that reaches every row through the
+  # bipolar read-out, so -0.01 lets weak rows fire; -0.5 lets only rows of real weight fire
+  bias: -0.5
+  iterations: 20000
+  activation: code
+  parallel: 50                  # robots per physics world while mapping
+  source_consequences: [3]      # dtheta2: the actuated joint's rate (Eq. 10's velocity change)
+  target_consequences: [2]      # the hip angle: the joint the transfer targets (Fig. 10: [1] knee, [0] ankle)
+  after_reset: start            # robots restart often (falls); a pre-reset reference would count the jump
+
+target:                         # Stage 3: the humanoid, Q-learning / HAQL / L3-Q (CB-HAQL)
+  domain: humanoid
+  domain_options:
+    legs: merged
+    after_goal: restart         # the 120 s episode goes on: Fig. 8 counts goals per episode
+    after_fall: restart
+  episodes: 400
+  learner: {algorithm: q_learning, alpha: 0.25, gamma: 0.9, epsilon: 0.1}   # Sec. 5.2
+  # tabular (one tiling) over (ankle, knee, hip, torso pitch, pitch rate): 2.5 deg per joint and
+  # pitch cell, 0.25 rad/s per rate cell
+  tile_coding: {num_tilings: 1, memory_size: 1048576, num_actions: 7,
+                tile_widths: [0.0436, 0.0436, 0.0436, 0.0436, 0.25]}
+  projections: [[0, 1, 3, 4]]   # (ankle, knee, ...) read as (theta1, theta2, ...): velocities out of scope
+  action_projection: [0, 0, -1, -1, -1, -1, 0]   # transfer to the hip: hip+, hip- and none take cases
+  schedule:
+    xi: 1.0
+    xi_decay: 1.0
+    eta: 1.0                    # Sec. 5.2: eta = xi = 1
+    eta_decay: 1.0
+    cutoff_episode: null
+    kill_switch_bad_episodes: null
+    bad_return: -6000
+
+algorithms:
+  Q-learning: {heuristic: {type: none}}
+  HAQL: {heuristic: {type: hand_coded, rules: humanoid_hip, kind: advantage}}   # Eq. 15
+  L3-Q: {heuristic: {type: cases}}
+
+baseline: Q-learning
+metrics:
+  asymptote_window: 50
+  smoothing_window: 10
+  thresholds: []
+  confidence: 0.99
+  significance_window: 25
