@@ -77,3 +77,22 @@ def test_consequence_after_a_reset(after_reset, third):
     assert got == pytest.approx([0.3, 0.2, third])
     with pytest.raises(ValueError, match="after_reset"):
         VelocityChangeProbe(_ScriptedDomain([]), [0], "later")
+
+
+TABLE5 = {"hip+": "torque+", "hip-": "torque-", "none": "torque0"}
+
+
+def test_table5_acrobot_to_humanoid_for_at_least_9_of_10_seeds():
+    """Table 5 with humanoid.yaml's mapping settings: positive torque <-> +0.5 deg hip, negative
+    <-> -0.5 deg hip, no torque <-> no action."""
+    pytest.importorskip("pybullet")
+    from l3_bringup.experiment import load_experiment
+    from l3_bringup.inprocess import run_mapping
+
+    s = load_experiment("humanoid")
+    hits = 0
+    for seed in range(10):
+        table = run_mapping(s["mapping"], "acrobot", "humanoid", seed, s["source"]["domain_options"],
+                            s["target"]["domain_options"]).table()  # fmt: skip
+        hits += all(table[t] == a for t, a in TABLE5.items())
+    assert hits >= 9

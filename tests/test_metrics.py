@@ -116,3 +116,12 @@ def test_paper_rows_only_beside_a_run_of_the_papers_size():
     )
     full = format_table2(_metrics(30, 1000), PAPER_TABLE2)
     assert "paper L3-SARSA(λ)" in full and "2.86" in full and "not shown" not in full
+
+
+def test_transfer_ratio_is_above_one_when_transfer_helps_for_positive_and_negative_curves():
+    steps_base, steps_fast = np.full((3, 10), -1000.0), np.full((3, 10), -250.0)
+    goals_base, goals_more = np.full((3, 10), 2.0), np.full((3, 10), 5.0)
+    negative = transfer_metrics({"base": steps_base, "L3": steps_fast}, "base")
+    positive = transfer_metrics({"base": goals_base, "L3": goals_more}, "base")
+    assert negative["L3"]["transfer_ratio"] == pytest.approx(4.0)  # the paper's -1091 / -381 form
+    assert positive["L3"]["transfer_ratio"] == pytest.approx(2.5)  # 50 goals / 20 goals

@@ -49,6 +49,39 @@ def test_sim_reset_and_step_match_the_core(graph, caller):
         np.testing.assert_array_equal(r.rewards, expected.rewards)
 
 
+def test_sim_serves_the_humanoid_and_publishes_its_joints_and_torso_poses(graph, caller, ros_context):
+    pytest.importorskip("pybullet")
+    from geometry_msgs.msg import PoseArray
+    from ros_harness import wait_until
+    from sensor_msgs.msg import JointState
+
+    from l3_sim.core import make_domain
+    from l3_sim.node import SimNode
+
+    graph.add(SimNode, "hum", {"domain": "humanoid", "num_trials": 2, "seed": 4})
+    listener = rclpy.create_node("viewer", context=ros_context)
+    joints, poses = [], []
+    listener.create_subscription(JointState, "/hum/joint_states", joints.append, 10)
+    listener.create_subscription(PoseArray, "/hum/torso_poses", poses.append, 10)
+    graph.nodes.append(listener)
+    graph.spin()
+    wait_until(lambda: graph.nodes[0].joint_pub.get_subscription_count() > 0, message="viewer discovered")
+    reset = caller.call(ResetDomain, "/hum/reset", ResetDomain.Request(seed=-1))
+    assert list(reset.action_names) == ["hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none"]
+    core = make_domain("humanoid", 2, 4)
+    np.testing.assert_array_equal(np.reshape(reset.states, (2, 5)), core.reset().states)
+    step = caller.call(StepDomain, "/hum/step", StepDomain.Request(actions=[0, 6]))
+    np.testing.assert_array_equal(np.reshape(step.states, (2, 5)), core.step(np.array([0, 6])).states)
+    wait_until(lambda: len(joints) >= 2 and len(poses) >= 2, message="joint states and torso poses")
+    last = joints[-1]
+    assert last.name[:3] == ["trial0/left_hip_pitch", "trial0/left_knee_pitch", "trial0/left_ankle_pitch"]
+    assert len(last.name) == len(last.position) == 12
+    np.testing.assert_allclose(np.reshape(last.position, (2, 6)), core.joint_positions(), atol=1e-12)
+    assert len(poses[-1].poses) == 2 and poses[-1].header.frame_id == "world"
+    assert poses[-1].poses[0].position.z == pytest.approx(core.torso_poses()[0, 2])
+    core.close()
+
+
 @pytest.mark.parametrize(("actions", "needle"), [([0, 1], "expected 3 actions"), ([7, 0, 0], "out of range")])
 def test_sim_rejects_bad_actions_and_keeps_serving(graph, caller, actions, needle):
     from l3_sim.node import SimNode

@@ -75,6 +75,7 @@ algorithms:
 
 baseline: Q-learning
 metrics:
+  curve: goals                  # Fig. 8's y axis: times per episode the robot reached equilibrium
   asymptote_window: 50
   smoothing_window: 10
   thresholds: []

@@ -3,6 +3,7 @@
     l3 demo                         the three L3 stages through the node graph (small default)
     l3 run CONFIG [--backend B]     an experiment, in-process (default) or through the graph
     l3 reproduce table1|table2|table3|table4|fig2|fig4|fig5|fig6|fig7 [--config C] [--trials N] [--episodes E]
+    l3 reproduce table5|fig8|fig9|fig10|fig11 [--quick]   Experiment 2 (Acrobot -> humanoid)
     l3 sweep SWEEP.yaml [--ray ADDR]  a grid of experiments (local processes, or Ray)
     l3 analyze BAG [BAG ...]        metrics, report and plots of a run from its bag(s)
     l3 replay BAG [--rate R]        re-publish a bag's topics in time order
@@ -214,10 +215,14 @@ def cmd_reproduce(args) -> int:
     from l3_bringup import reproduce
 
     over = _overrides(args)
-    if args.what == "table1":
-        print(reproduce.table1(args.config, seeds=args.seeds, overrides=over))
+    humanoid = args.what == "table5" or args.what in reproduce.HUMANOID_COMMANDS
+    config = args.config or ("humanoid" if humanoid else "mountain_car")
+    if args.what in ("table1", "table5"):
+        print(getattr(reproduce, args.what)(config, seeds=args.seeds, overrides=over))
+    elif args.what in reproduce.HUMANOID_COMMANDS:
+        print(reproduce.COMMANDS[args.what](config, overrides=over, workers=args.workers, quick=args.quick))
     else:
-        print(reproduce.COMMANDS[args.what](args.config, overrides=over, workers=args.workers))
+        print(reproduce.COMMANDS[args.what](config, overrides=over, workers=args.workers))
     return 0
 
 
@@ -333,9 +338,11 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--backend", choices=("inprocess", "graph"), default="inprocess")
     q.set_defaults(func=lambda a: cmd_run(_with_config(a)))
     q = sub.add_parser("reproduce", help="reproduce a table/figure of the paper (full size)")
-    q.add_argument("what", choices=("table1", "table2", "table3", "table4", "fig2", "fig4", "fig5", "fig6", "fig7"))
-    sized(q, "mountain_car")
-    q.add_argument("--seeds", type=int, default=10, help="table1: number of mapping seeds")
+    q.add_argument("what", choices=("table1", "table2", "table3", "table4", "fig2", "fig4", "fig5", "fig6", "fig7",
+                                    "table5", "fig8", "fig9", "fig10", "fig11"))  # fmt: skip
+    sized(q, None)
+    q.add_argument("--seeds", type=int, default=10, help="table1/table5: number of mapping seeds")
+    q.add_argument("--quick", action="store_true", help="Experiment 2 at the smaller size of reproduce.HUMANOID_QUICK")
     q.set_defaults(func=cmd_reproduce)
     q = sub.add_parser("sweep", help="a grid of experiments, on local processes or a Ray cluster")
     q.add_argument("sweep_file", type=__import__("pathlib").Path)

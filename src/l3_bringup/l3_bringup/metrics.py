@@ -7,7 +7,9 @@ All inputs are per-trial learning curves ``returns`` of shape (trials, episodes)
 * asymptotic performance: per trial the mean of the last ``window`` episodes; mean ± std
   over trials;
 * total reward: sum over episodes of the mean curve;
-* transfer ratio (paper convention): TotalReward(no transfer) / TotalReward(transfer);
+* transfer ratio, > 1 when transfer helped: TotalReward(no transfer) / TotalReward(transfer)
+  for the paper's negative (steps-to-goal) curves, TotalReward(transfer) / TotalReward(no
+  transfer) for positive ones (goals per episode, Fig. 8);
 * time to threshold: first 0-based episode whose trailing ``smoothing``-episode moving
   average of the mean curve reaches the threshold (None if never);
 * per-episode two-sample Student t-test (scipy), with the two-sided 99 % critical value;
@@ -120,7 +122,7 @@ def transfer_metrics(
             "asymptotic_performance": mean,
             "asymptotic_performance_std": std,
             "total_reward": total,
-            "transfer_ratio": None if label == baseline else float(base_total / total),
+            "transfer_ratio": None if label == baseline else float(_ratio(base_total, total)),
             "time_to_threshold": {str(int(t)): time_to_threshold(returns, t, smoothing_window) for t in thresholds},
             "trials": int(returns.shape[0]),
             "episodes": int(returns.shape[1]),
@@ -135,6 +137,13 @@ def transfer_metrics(
             }
         out[label] = entry
     return out
+
+
+def _ratio(base_total: float, total: float) -> float:
+    """Transfer ratio, > 1 when the transfer learner did better (see the module docstring)."""
+    if base_total < 0:
+        return base_total / total
+    return total / base_total if base_total else float("inf") if total > 0 else 1.0
 
 
 def t_curves(curves: dict[str, np.ndarray], reference: str, confidence: float = 0.99) -> dict[str, np.ndarray]:

@@ -44,6 +44,25 @@ class RunOutputs:
     target_returns: dict[str, np.ndarray]
     timings: dict[str, float] = field(default_factory=dict)
     inprocess_curves: dict = field(default_factory=dict)  # label -> LearningCurves of in-process learners
+    target_steps: dict[str, np.ndarray] = field(default_factory=dict)  # label -> steps per episode
+
+
+CURVES = ("return", "goals")
+
+
+def performance(exp: Experiment, outputs: RunOutputs) -> dict[str, np.ndarray]:
+    """Per learner the per-episode figure the metrics and plots read (``metrics.curve``).
+
+    ``return`` (default): the episode's return. ``goals``: how many steps of the episode
+    reached the goal, (return + steps) / 2 for a reward of +1 at the goal and -1 elsewhere (the
+    humanoid's, Fig. 8's y axis).
+    """
+    curve = exp.settings.get("metrics", {}).get("curve", "return")
+    if curve not in CURVES:
+        raise ValueError(f"unknown metrics.curve {curve!r}; expected one of {CURVES}")
+    if curve == "return":
+        return outputs.target_returns
+    return {k: (v + outputs.target_steps[k]) / 2.0 for k, v in outputs.target_returns.items()}
 
 
 def new_run_dir(experiment: str, root: Path = RUNS_DIR) -> Path:
@@ -99,6 +118,7 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
         {k: v.returns for k, v in curves.items()},
         timings,
         curves,
+        {k: v.steps for k, v in curves.items()},
     )
 
 
@@ -119,7 +139,8 @@ def experiment_metrics(exp: Experiment, target_returns: dict[str, np.ndarray]) -
 def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: str) -> dict:
     s = exp.settings
     m = s.get("metrics", {})
-    metrics = experiment_metrics(exp, outputs.target_returns)
+    perf = performance(exp, outputs)
+    metrics = experiment_metrics(exp, perf)
     doc = {
         **metrics,  # one key per algorithm, as printed
         "mapping": outputs.mapping,
@@ -137,11 +158,13 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
     }
     (run_dir / "config.yaml").write_text(yaml.safe_dump(s, sort_keys=False, allow_unicode=True))
     (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
-    t_abs = t_curves(outputs.target_returns, exp.baseline, float(m.get("confidence", 0.99)))
+    t_abs = t_curves(perf, exp.baseline, float(m.get("confidence", 0.99)))
+    curve = m.get("curve", "return")
     np.savez_compressed(
         run_dir / "curves.npz",
         source=outputs.source_returns,
         **{f"target/{k}": v for k, v in outputs.target_returns.items()},
+        **({f"{curve}/{k}": v for k, v in perf.items()} if curve != "return" else {}),
         **{f"t/{k}": v for k, v in t_abs.items()},
     )
     if backend == "inprocess" and outputs.inprocess_curves:
@@ -153,10 +176,11 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
     store.close()
     window = int(m.get("smoothing_window", 25))
     plots.learning_curves(
-        outputs.target_returns,
+        perf,
         run_dir / "plots" / "learning_curves.png",
         window=window,
         title=f"{exp.name}: target learning ({backend})",
+        ylabel=None if curve == "return" else f"{curve} per episode ({window}-episode mean)",
     )
     plots.learning_curves(
         {"source": outputs.source_returns},
@@ -164,9 +188,9 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         window=window,
         title=f"{s['source']['domain']}: source learning",
     )
-    if len(outputs.target_returns) > 1:
-        reference = next((k for k in outputs.target_returns if k.startswith("L3")), exp.baseline)
-        plots.t_curves(outputs.target_returns, reference, run_dir / "plots" / "t_test.png")
+    if len(perf) > 1:
+        reference = next((k for k in perf if k.startswith("L3")), exp.baseline)
+        plots.t_curves(perf, reference, run_dir / "plots" / "t_test.png")
     table = format_table2(metrics, PAPER_TABLE2)
     doc["run"]["table"] = table
     mapping_lines = "\n".join(f"| {t} | {src} |" for t, src in outputs.mapping.items())
@@ -226,7 +250,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     }
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    returns, local_curves = {}, {}
+    returns, steps, local_curves = {}, {}, {}
     local = [label for label in exp.labels if (s["algorithms"][label] or {}).get("backend") == "inprocess"]
     if local:
         jobs = [exp.target_job(label) for label in local]
@@ -234,14 +258,22 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
             jobs, case_bases, np.asarray(mapping_msg.target_to_source), workers=workers, progress=progress
         ).items():
             returns[label] = curves.returns
+            steps[label] = curves.steps
             local_curves[label] = curves
     for label in exp.labels:
         if label in local:
             continue
         job = exp.target_job(label)
         with EpisodeProgress(f"{label} (graph)", job.trials * job.episodes, enabled=progress) as bar:
-            returns[label] = curves_of(client.run_job(exp.name, "target", job, progress=bar.advance)).returns
+            remote = curves_of(client.run_job(exp.name, "target", job, progress=bar.advance))
+            returns[label], steps[label] = remote.returns, remote.steps
     timings["target_learning_s"] = time.perf_counter() - t0
     return RunOutputs(
-        curves_of(source).returns, case_bases, mapping, {k: returns[k] for k in exp.labels}, timings, local_curves
+        curves_of(source).returns,
+        case_bases,
+        mapping,
+        {k: returns[k] for k in exp.labels},
+        timings,
+        local_curves,
+        {k: steps[k] for k in exp.labels},
     )

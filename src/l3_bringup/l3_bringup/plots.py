@@ -14,9 +14,16 @@ from l3_bringup.metrics import t_test, trailing_mean
 
 
 def learning_curves(
-    curves: dict[str, np.ndarray], path: Path, *, window: int = 25, title: str = "", error_bars: bool = True
+    curves: dict[str, np.ndarray],
+    path: Path,
+    *,
+    window: int = 25,
+    title: str = "",
+    error_bars: bool = True,
+    ylabel: str | None = None,
 ) -> Path:
-    """Mean return per episode, smoothed over ``window`` episodes, error bars every ``window``."""
+    """Mean return (or ``ylabel``'s figure) per episode, smoothed over ``window`` episodes, error
+    bars (std over trials) every ``window``."""
     fig, ax = plt.subplots(figsize=(8, 5))
     for label, returns in curves.items():
         mean = trailing_mean(returns.mean(axis=0), window)
@@ -27,7 +34,7 @@ def learning_curves(
             std = returns.std(axis=0)
             ax.errorbar(marks, mean[marks], yerr=std[marks], fmt="none", ecolor=line.get_color(), capsize=2, lw=0.8)
     ax.set_xlabel("episode")
-    ax.set_ylabel(f"return (steps to goal, negative; {window}-episode mean)")
+    ax.set_ylabel(ylabel or f"return (steps to goal, negative; {window}-episode mean)")
     ax.set_title(title or "Learning curves")
     ax.grid(alpha=0.3)
     ax.legend()
@@ -55,6 +62,22 @@ def t_curves(curves: dict[str, np.ndarray], reference: str, path: Path, *, confi
         ax.set_ylabel("|T|")
         ax.legend(fontsize=8)
         ax.grid(alpha=0.3)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def frames(images: list[tuple[str, np.ndarray]], path: Path, *, title: str = "") -> Path:
+    """Rendered RGB frames side by side, each with its caption (a robot's start, middle, goal)."""
+    fig, axes = plt.subplots(1, len(images), figsize=(3.6 * len(images), 3.2), squeeze=False)
+    for ax, (caption, image) in zip(axes[0], images, strict=True):
+        ax.imshow(image)
+        ax.set_title(caption, fontsize=9)
+        ax.axis("off")
+    if title:
+        fig.suptitle(title)
     fig.tight_layout()
     path.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=110)

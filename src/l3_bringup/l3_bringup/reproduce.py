@@ -1,20 +1,24 @@
-"""``l3 reproduce ...``: the paper's mountain-car tables and figures, in-process at full size.
+"""``l3 reproduce ...``: the paper's tables and figures, in-process at full size.
 
-Each command prints progress, then its table beside the paper's, and as its last line the
-run folder (which holds ``metrics.json``, ``curves.npz``, ``report.md`` and ``plots/``).
+Experiment 1 (mountain car): table1-table4, fig2, fig4-fig7. Experiment 2 (Acrobot ->
+humanoid, ``humanoid.yaml``): table5, fig8 (= fig9, fig11: the same run's plots), fig10; each
+takes ``quick`` (``HUMANOID_QUICK``, a smaller size for a first look). Each command prints
+progress, then its table beside the paper's, and as its last line the run folder (which holds
+``metrics.json``, ``curves.npz``, ``report.md`` and ``plots/``).
 """
 
 from __future__ import annotations
 
 import json
 import time
+from pathlib import Path
 
 import numpy as np
 
 from l3_bringup import plots
-from l3_bringup.experiment import Experiment, load_experiment
+from l3_bringup.experiment import Experiment, deep_merge, load_experiment
 from l3_bringup.inprocess import run_mapping
-from l3_bringup.metrics import PAPER_TABLE2, format_table2
+from l3_bringup.metrics import PAPER_TABLE2, format_table2, significant_until, t_test
 from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_inprocess, write_run
 
 PAPER_TABLE1 = {"neutral": "neutral", "north": "right", "east": "right", "south": "left", "west": "left"}
@@ -22,9 +26,23 @@ PAPER_TABLE1 = {"neutral": "neutral", "north": "right", "east": "right", "south"
 
 def table1(config: str = "mountain_car", seeds: int = 10, overrides: dict | None = None) -> str:
     """Learn the mapping with ``seeds`` seeds; count how many reproduce Table 1."""
+    return _mapping_table(config, seeds, overrides, "table1", PAPER_TABLE1)
+
+
+# Table 5: the humanoid actions the Acrobot's torques map to (the others are not in the table)
+PAPER_TABLE5 = {"hip+": "torque+", "hip-": "torque-", "none": "torque0"}
+
+
+def table5(config: str = "humanoid", seeds: int = 10, overrides: dict | None = None) -> str:
+    """Learn the Acrobot -> humanoid mapping with ``seeds`` seeds; count how many give Table 5."""
+    return _mapping_table(config, seeds, overrides, "table5", PAPER_TABLE5)
+
+
+def _mapping_table(config: str, seeds: int, overrides: dict | None, name: str, paper: dict[str, str]) -> str:
+    """Learn the experiment's mapping with ``seeds`` seeds; count those whose table holds ``paper``."""
     exp = Experiment(load_experiment(config, overrides))
     s = exp.settings
-    run_dir = new_run_dir(f"{exp.name}-table1")
+    run_dir = new_run_dir(f"{exp.name}-{name}")
     per_seed, times = {}, []
     for k in range(seeds):
         t0 = time.perf_counter()
@@ -39,22 +57,143 @@ def table1(config: str = "mountain_car", seeds: int = 10, overrides: dict | None
         times.append(time.perf_counter() - t0)
         per_seed[str(int(s["seed"]) + k)] = mapping.table()
         print(f"seed {int(s['seed']) + k}: {mapping.table()}  ({times[-1]:.3f} s)", flush=True)
-    hits = sum(table == PAPER_TABLE1 for table in per_seed.values())
+    hits = sum(all(table[t] == a for t, a in paper.items()) for table in per_seed.values())
     doc = {
         "mapping": per_seed,
-        "reproduces_table1": hits,
+        f"reproduces_{name}": hits,
         "seeds": seeds,
-        "paper_table1": PAPER_TABLE1,
+        f"paper_{name}": paper,
         "mapping_time_s": {"mean": float(np.mean(times)), "std": float(np.std(times))},
         "settings": s["mapping"],
     }
     (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1))
-    print("\n3D action  -> 2D action (paper)   | ours (share of seeds)")
-    for target, source in PAPER_TABLE1.items():
+    print("\ntarget action -> source action (paper) | ours (share of seeds)")
+    for target, source in paper.items():
         share = sum(t[target] == source for t in per_seed.values()) / seeds
-        print(f"  {target:8s} -> {source:8s}          | {share:.0%}")
-    print(f"Table 1 reproduced for {hits} of {seeds} seeds")
+        print(f"  {target:8s} -> {source:8s}             | {share:.0%}")
+    print(f"{name.capitalize()} reproduced for {hits} of {seeds} seeds")
     return str(run_dir)
+
+
+# Experiment 2 at a size for a first look (README gives its time): 10 trials, 20 episodes of 60 s
+HUMANOID_QUICK = {"trials": 10, "source": {"episodes": 3000},
+                  "target": {"episodes": 20, "domain_options": {"episode_s": 60.0}}}  # fmt: skip
+# Sec. 5.2 / Fig. 9: L3-Q differs from Q-learning up to episode 350, from HAQL up to episode 50
+PAPER_FIG8_SIGNIFICANT_UNTIL = {"Q-learning": 350, "HAQL": 50}
+
+
+def _humanoid_overrides(overrides: dict | None, quick: bool) -> dict:
+    return deep_merge(HUMANOID_QUICK, overrides or {}) if quick else dict(overrides or {})
+
+
+def _goals_table(doc: dict) -> str:
+    rows = ["| learner | first-episode goals (jumpstart) | last-window goals | total goals | transfer ratio |",
+            "|---|---|---|---|---|"]  # fmt: skip
+    for label in doc["run"]["algorithms"]:
+        m = doc[label]
+        jump = "–" if m["jumpstart"] is None else f"{m['jumpstart']:+.1f}"
+        ratio = "–" if m["transfer_ratio"] is None else f"{m['transfer_ratio']:.2f}"
+        rows.append(f"| {label} | {jump} | {m['asymptotic_performance']:.1f} ± {m['asymptotic_performance_std']:.1f} "
+                    f"| {m['total_reward']:.0f} | {ratio} |")  # fmt: skip
+    return "\n".join(rows)
+
+
+def fig8(config: str = "humanoid", overrides: dict | None = None, workers: int | None = None,
+         quick: bool = False) -> str:  # fmt: skip
+    """Fig. 8 (goals per episode of Q-learning, HAQL, L3-Q, error bars) and Fig. 9 (|T| of
+    L3-Q against each, 99 % line): ``plots/learning_curves.png``, ``plots/t_test.png``."""
+    _, _, doc, run_dir = _run(config, _humanoid_overrides(overrides, quick), "fig8", workers)
+    goals = {k: np.load(run_dir / "curves.npz")[f"goals/{k}"] for k in doc["run"]["algorithms"]}
+    print(_goals_table(doc))
+    window = int(load_experiment(config)["metrics"].get("significance_window", 25))
+    lines = []
+    for other, paper in PAPER_FIG8_SIGNIFICANT_UNTIL.items():
+        if "L3-Q" in goals and other in goals:
+            t_abs, critical = t_test(goals["L3-Q"], goals[other])
+            ours = significant_until(t_abs, critical, window)
+            lines.append(f"L3-Q differs from {other} at 99 % until episode {ours} (paper: {paper})")
+    print("\n".join(lines))
+    (run_dir / "fig8.md").write_text(_goals_table(doc) + "\n\n" + "\n".join(lines) + "\n")
+    options = load_experiment(config, overrides)["target"].get("domain_options")
+    frames = robot_frames(options, Path(run_dir) / "plots" / "robot.png")
+    print(f"Fig. 8: {run_dir}/plots/learning_curves.png\nFig. 9: {run_dir}/plots/t_test.png\nrobot: {frames}")
+    return str(run_dir)
+
+
+def robot_frames(domain_options: dict | None, path: Path, seed: int = 7, max_steps: int = 1000) -> Path:
+    """The humanoid at its start, mid-way and at equilibrium, rendered offscreen (PNG).
+
+    The robot is brought upright by the hip alone (hip- while the torso leans forward, hip+
+    while it leans back), one 0.5 deg step per cycle: a picture of the task, not of a learner.
+    A first pass finds the step that reaches the goal; a second, identical pass (same seed)
+    renders the start, the middle and the last step before the goal.
+    """
+    from l3_sim.core import make_domain
+
+    options = {**(domain_options or {}), "after_goal": "end", "after_fall": "end"}
+    env = make_domain("humanoid", 1, seed, **options)
+
+    def hip_towards_upright(state: np.ndarray) -> np.ndarray:
+        return np.array([ACTION_ORDER.index("hip-" if state[3] > 0 else "hip+")])
+
+    try:
+        state, steps, reached = env.reset(seed).states[0], 0, False
+        while steps < max_steps and not reached:
+            result = env.step(hip_towards_upright(state))
+            state, steps = result.states[0], steps + 1
+            reached = bool(result.terminated[0]) and result.rewards[0] > 0
+        state = env.reset(seed).states[0]
+        shots = [(f"start: torso {np.degrees(state[3]):+.1f} deg", env.render(0))]
+        for k in range(1, steps):
+            final = env.step(hip_towards_upright(state)).final_states[0]
+            state = final
+            if k in (steps // 2, steps - 1):
+                label = "mid-way" if k == steps // 2 else ("equilibrium" if reached else "end")
+                shots.append((f"{label}, {k * 0.02:.2f} s: torso {np.degrees(final[3]):+.1f} deg", env.render(0)))
+        return plots.frames(shots, path, title="humanoid stabilisation (hip only)")
+    finally:
+        env.close()
+
+
+TRANSFER_JOINTS = {"hip": 2, "knee": 1, "ankle": 0}  # humanoid state index of each joint's angle
+
+
+def fig10(config: str = "humanoid", overrides: dict | None = None, workers: int | None = None,
+          quick: bool = False) -> str:  # fmt: skip
+    """Fig. 10: L3-Q transferring to the hip, the knee or the ankle (Fig. 11: |T| hip vs the
+    others). Each joint gets its own Hebbian mapping (the joint's angle as the target
+    consequence) and its own actions (and ``none``) as the ones cases may favour."""
+    base = _humanoid_overrides(overrides, quick)
+    curves, docs, run_dirs = {}, {}, []
+    for joint, index in TRANSFER_JOINTS.items():
+        first = ACTION_ORDER.index(f"{joint}+")
+        projection = [0 if a in (first, first + 1, ACTION_ORDER.index("none")) else -1 for a in range(7)]
+        over = deep_merge(base, {"mapping": {"target_consequences": [index]},
+                                 "target": {"action_projection": projection}})  # fmt: skip
+        algorithms = {"L3-Q": {"heuristic": {"type": "cases"}}}
+        _, _, doc, run_dir = _run(config, {**over, "baseline": "L3-Q"}, f"fig10-{joint}", workers, algorithms)
+        curves[f"L3-Q {joint}"] = np.load(Path(run_dir) / "curves.npz")["goals/L3-Q"]
+        docs[joint] = doc
+        run_dirs.append(run_dir)
+        print(f"{joint}: mapping {doc['mapping']}", flush=True)
+    out = run_dirs[0].parent / (run_dirs[0].name.replace("fig10-hip", "fig10"))
+    out.mkdir(parents=True, exist_ok=True)
+    plots.learning_curves(curves, out / "plots" / "fig10.png", window=10, title="Fig. 10: L3-Q by transfer joint",
+                          ylabel="goals per episode (10-episode mean)")  # fmt: skip
+    plots.t_curves(curves, "L3-Q hip", out / "plots" / "fig11.png")
+    summary = {
+        j: {"mapping": d["mapping"], "total_goals": d["L3-Q"]["total_reward"],
+            "first_episode_goals": float(curves[f"L3-Q {j}"][:, 0].mean())}
+        for j, d in docs.items()
+    }  # fmt: skip
+    (out / "metrics.json").write_text(json.dumps({"fig10": summary, "runs": [str(r) for r in run_dirs]}, indent=1))
+    for joint, entry in summary.items():
+        print(f"L3-Q {joint}: total goals {entry['total_goals']:.0f}, first episode {entry['first_episode_goals']:.1f}")
+    print(
+        "paper: the hip is the best joint to transfer to (better than the ankle until episode 100, "
+        "than the knee only at the start)"
+    )
+    return str(out)
 
 
 def _run(config: str, overrides: dict | None, suffix: str, workers: int | None, algorithms: dict | None = None):
@@ -180,6 +319,8 @@ def fig7(config: str = "mountain_car", overrides: dict | None = None, workers: i
     return str(run_dir)
 
 
+ACTION_ORDER = ("hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none")  # l3_sim.core.humanoid
+
 COMMANDS = {
     "table1": table1,
     "table2": table2,
@@ -190,4 +331,9 @@ COMMANDS = {
     "fig5": fig5,
     "fig6": fig6,
     "fig7": fig7,
+    "fig8": fig8,
+    "fig9": fig8,
+    "fig10": fig10,
+    "fig11": fig10,
 }
+HUMANOID_COMMANDS = ("fig8", "fig9", "fig10", "fig11")

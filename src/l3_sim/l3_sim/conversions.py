@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import yaml
+from geometry_msgs.msg import Pose, PoseArray
+from sensor_msgs.msg import JointState
 
 from l3_common.arrays import flat, int32s
 from l3_msgs.msg import BatchAction, BatchState
@@ -40,4 +42,26 @@ def action_message(domain_name: str, actions: np.ndarray, stamp) -> BatchAction:
     msg.header.stamp = stamp
     msg.domain = domain_name
     msg.actions = int32s(actions)
+    return msg
+
+
+def joint_state_message(joint_names, positions: np.ndarray, stamp) -> JointState:
+    """Every trial's joints in one ``sensor_msgs/JointState``: names ``trial<i>/<joint>``, rad."""
+    msg = JointState()
+    msg.header.stamp = stamp
+    msg.name = [f"trial{i}/{j}" for i in range(positions.shape[0]) for j in joint_names]
+    msg.position = flat(positions)
+    return msg
+
+
+def torso_pose_message(poses: np.ndarray, stamp, frame_id: str = "world") -> PoseArray:
+    """Per trial the torso's pose (rows x, y, z, qx, qy, qz, qw; m) as a ``geometry_msgs/PoseArray``."""
+    msg = PoseArray()
+    msg.header.stamp = stamp
+    msg.header.frame_id = frame_id
+    for x, y, z, qx, qy, qz, qw in np.asarray(poses, dtype=np.float64).tolist():
+        pose = Pose()
+        pose.position.x, pose.position.y, pose.position.z = x, y, z
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
+        msg.poses.append(pose)
     return msg

@@ -9,6 +9,10 @@ Services (relative to the node's namespace):
 Topics (published, reliable, keep-last 100, for observers and the recorder):
     state (l3_msgs/msg/BatchState): states of all trials after every reset and step.
     action (l3_msgs/msg/BatchAction): the actions each step applied.
+    joint_states (sensor_msgs/msg/JointState): domains with joints (the humanoid): every trial's
+        joint angles after every reset and step, named trial<i>/<joint> (rad).
+    torso_poses (geometry_msgs/msg/PoseArray): domains with joints: every trial's torso pose
+        in the "world" frame (m, quaternion), for rviz or Foxglove.
 
 Parameters:
     domain (string, "mountain_car_2d"): domain at start-up (see l3_sim.core.DOMAINS).
@@ -23,15 +27,17 @@ Parameters:
 from __future__ import annotations
 
 import numpy as np
+from geometry_msgs.msg import PoseArray
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
 
 from l3_common.arrays import flat
 from l3_common.lifecycle import spin_node
 from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.msg import BatchAction, BatchState
 from l3_msgs.srv import ResetDomain, StepDomain
-from l3_sim.conversions import action_message, parse_options, state_message
+from l3_sim.conversions import action_message, joint_state_message, parse_options, state_message, torso_pose_message
 from l3_sim.core import make_domain
 
 OBSERVER_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
@@ -52,6 +58,8 @@ class SimNode(Node):
         self._publish = bool(p("publish_state").value)
         self.state_pub = self.create_publisher(BatchState, "state", OBSERVER_QOS)
         self.action_pub = self.create_publisher(BatchAction, "action", OBSERVER_QOS)
+        self.joint_pub = self.create_publisher(JointState, "joint_states", OBSERVER_QOS)
+        self.pose_pub = self.create_publisher(PoseArray, "torso_poses", OBSERVER_QOS)
         self.create_service(ResetDomain, "reset", guarded(self, "reset")(self._on_reset))
         self.create_service(StepDomain, "step", guarded(self, "step")(self._on_step))
         self.get_logger().info(f"serving {self.domain.name} x {self.domain.num_trials} trials")
@@ -103,9 +111,19 @@ class SimNode(Node):
 
     def _emit(self, states: np.ndarray) -> None:
         # observers only: with nobody subscribed (a bare experiment) the per-step messages are skipped
-        if self._publish and self.state_pub.get_subscription_count():
+        if not self._publish:
+            return
+        stamp = None
+        if self.state_pub.get_subscription_count():
             stamp = self.get_clock().now().to_msg()
             self.state_pub.publish(state_message(self.domain, states, self._episodes, self._steps, stamp))
+        # optional domain methods (l3_sim.core.humanoid): joints and torso poses for viewers
+        if hasattr(self.domain, "joint_positions") and self.joint_pub.get_subscription_count():
+            stamp = stamp or self.get_clock().now().to_msg()
+            self.joint_pub.publish(joint_state_message(self.domain.joint_names, self.domain.joint_positions(), stamp))
+        if hasattr(self.domain, "torso_poses") and self.pose_pub.get_subscription_count():
+            stamp = stamp or self.get_clock().now().to_msg()
+            self.pose_pub.publish(torso_pose_message(self.domain.torso_poses(), stamp))
 
 
 def main(args=None) -> None:
