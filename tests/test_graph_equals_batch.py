@@ -82,3 +82,58 @@ def test_graph_equals_batch(l3_graph, ros_context):
         assert batch_target.heuristic_fraction.max() > 0
     finally:
         client.destroy()
+
+
+def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
+    """Experiment 2 made tiny: Acrobot source, cases, the Acrobot -> humanoid mapping and the
+    three humanoid learners give the same episodes through the nodes as in-process."""
+    pytest.importorskip("pybullet")
+    from l3_agent.node import AgentNode
+    from l3_bringup import inprocess
+    from l3_bringup.experiment import Experiment, load_experiment
+    from l3_bringup.graph import GraphClient, curves_of, mapper_parameters
+    from l3_casebase.node import CaseBaseNode
+    from l3_mapper.node import MapperNode
+    from l3_sim.node import SimNode
+
+    exp = Experiment(load_experiment("humanoid", {
+        "trials": 2, "seed": 5,
+        "source": {"episodes": 5, "domain_options": {"max_steps": 400}},
+        "mapping": {"iterations": 10000},
+        "target": {"episodes": 2, "domain_options": {"episode_s": 1.0}},
+    }))  # fmt: skip
+    s = exp.settings
+    for ns in ("/h/source", "/h/target"):
+        graph.add(SimNode, ns)
+    graph.add(CaseBaseNode, "/h/casebase")
+    graph.add(MapperNode, "/h/mapper", mapper_parameters(s["mapping"]))
+    graph.add(AgentNode, "/h/agent")
+    graph.spin()
+    client = GraphClient("h", context=ros_context)
+    try:
+        client.wait_for_graph()
+        source_job = exp.source_job()
+        graph_source = curves_of(client.run_job(exp.name, "source", source_job))
+        batch_source = inprocess.run_source(source_job, "acrobot", progress=False)
+        np.testing.assert_array_equal(graph_source.returns, batch_source.curves.returns)
+        batch_cb = batch_source.case_bases["non_worst"]
+        graph_cb = client.case_base(exp.case_base_name("non_worst"))
+        np.testing.assert_array_equal(graph_cb.actions, batch_cb.actions)
+
+        seed = int(s["seed"]) + 2
+        graph_map = client.learn_mapping(s["mapping"], "acrobot", "humanoid", seed)
+        batch_map = inprocess.run_mapping(
+            s["mapping"], "acrobot", "humanoid", seed, None, s["target"]["domain_options"]
+        )
+        np.testing.assert_array_equal(graph_map.target_to_source, batch_map.target_to_source)
+
+        for label in exp.labels:
+            job = exp.target_job(label)
+            graph_target = curves_of(client.run_job(exp.name, "target", job))
+            batch_target = inprocess.run_target(job, batch_cb, batch_map.target_to_source, progress=False)
+            np.testing.assert_array_equal(graph_target.returns, batch_target.returns, err_msg=label)
+            np.testing.assert_array_equal(graph_target.heuristic_fraction, batch_target.heuristic_fraction)
+            if label == "L3-Q":
+                assert graph_target.heuristic_fraction.max() > 0  # cases were retrieved and steered
+    finally:
+        client.destroy()

@@ -94,3 +94,18 @@ def test_bad_settings_are_refused_with_a_reason():
     with pytest.raises(ValueError, match="out of range"):
         env.step(np.array([0, 7]))
     env.close()
+
+
+def test_a_reset_world_runs_as_a_new_one():
+    """The sim node reuses its domain across jobs: a reset must not carry the old run's state."""
+    actions = np.random.default_rng(1).integers(0, len(ACTION_NAMES), (80, 2))
+    fresh = make_domain("humanoid", 2, 9)
+    used = make_domain("humanoid", 2, 3)
+    for a in actions[::-1]:
+        used.step(a)
+    used.reset(9)
+    np.testing.assert_array_equal(
+        np.array([fresh.step(a).final_states for a in actions]), np.array([used.step(a).final_states for a in actions])
+    )
+    fresh.close()
+    used.close()

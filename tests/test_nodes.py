@@ -127,7 +127,8 @@ def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
     request, states, values = _build_request()
     info = caller.call(BuildCaseBase, "/t3/build", request).info
     assert (info.name, info.num_cases, info.construction) == ("cb", 50, "argmax")
-    problems = np.array([[-0.5, 0.0, 0.1, 0.01], [0.3, -0.02, -1.0, 0.05]])
+    # the third problem is far from every case: no case, no projection (-1), and still an OK answer
+    problems = np.array([[-0.5, 0.0, 0.1, 0.01], [0.3, -0.02, -1.0, 0.05], [9.0, 9.0, 9.0, 9.0]])
     q = caller.call(
         QueryCases,
         "/t3/query",
@@ -155,6 +156,7 @@ def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
     expected = retrieve(core, problems, threshold=0.2, projections=np.array([[0, 1], [2, 3]]))
     assert list(q.case_index) == expected.case_index.tolist()
     assert list(q.projection_index) == expected.projection_index.tolist()
+    assert q.case_index[2] == -1 and q.projection_index[2] == -1 and q.action[2] == -1
     listed = caller.call(ListCases, "/t3/list", ListCases.Request(name="cb", offset=10, limit=5))
     assert listed.total == 50 and len(listed.cases) == 5
     assert listed.cases[0].problem.tolist() == core.problems[10].tolist()

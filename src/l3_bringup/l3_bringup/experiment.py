@@ -87,7 +87,9 @@ class Experiment:
 
     def _job_dict(self, stage: str, seed_offset: int) -> dict:
         s = self.settings
-        job = {k: v for k, v in s[stage].items() if k not in ("case_trial", "projections", "action_projection")}
+        job = {
+            k: v for k, v in s[stage].items() if k not in ("case_trial", "projections", "action_projection", "backend")
+        }
         job.update(trials=s["trials"], seed=int(s["seed"]) + seed_offset)
         return job
 

@@ -155,6 +155,15 @@ class GraphClient:
         )
         return self.caller.call(LearnMapping, self.service("mapper", "learn"), request, timeout_s=600).mapping
 
+    def insert_case_base(self, cb: CaseBase) -> None:
+        """Put an in-process case base into the case-base node (under its own name)."""
+        from l3_casebase.conversions import case_messages
+        from l3_msgs.srv import InsertCases
+
+        request = InsertCases.Request(name=cb.name, source_domain=cb.source_domain, state_names=list(cb.state_names),
+                                      action_names=list(cb.action_names), cases=case_messages(cb))  # fmt: skip
+        self.caller.call(InsertCases, self.service("casebase", "insert"), request)
+
     def case_base(self, name: str) -> CaseBase:
         info = self.caller.call(
             DescribeCaseBase, self.service("casebase", "describe"), DescribeCaseBase.Request(name=name)

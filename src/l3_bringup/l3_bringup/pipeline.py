@@ -228,7 +228,9 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
 
     Target learners whose settings say ``backend: inprocess`` run on the cores instead
     (the graph == batch test shows both give identical episodes; the graph's per-tick cost
-    makes long no-transfer baselines slow there).
+    makes long no-transfer baselines slow there); so does the source stage with
+    ``source.backend: inprocess`` (the Acrobot's first episodes run to the 20 000-step cap),
+    whose case bases are then inserted into the case-base node for the graph's learners.
     """
     from l3_bringup import inprocess
     from l3_bringup.graph import curves_of
@@ -238,8 +240,14 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     timings = {}
     t0 = time.perf_counter()
     job = exp.source_job(exp.constructions())
-    with EpisodeProgress(f"source {job.domain} (graph)", job.trials * job.episodes, enabled=progress) as bar:
-        source = client.run_job(exp.name, "source", job, progress=bar.advance)
+    if s["source"].get("backend") == "inprocess":
+        local_source = inprocess.run_source(job, s["source"]["domain"], progress=progress, workers=workers)
+        for cb in local_source.case_bases.values():
+            client.insert_case_base(cb)
+        source_returns = local_source.curves.returns
+    else:
+        with EpisodeProgress(f"source {job.domain} (graph)", job.trials * job.episodes, enabled=progress) as bar:
+            source_returns = curves_of(client.run_job(exp.name, "source", job, progress=bar.advance)).returns
     case_bases = {b.construction: client.case_base(b.name) for b in job.build_cases}
     timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -269,7 +277,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
             returns[label], steps[label] = remote.returns, remote.steps
     timings["target_learning_s"] = time.perf_counter() - t0
     return RunOutputs(
-        curves_of(source).returns,
+        source_returns,
         case_bases,
         mapping,
         {k: returns[k] for k in exp.labels},

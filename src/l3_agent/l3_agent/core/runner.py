@@ -3,7 +3,11 @@
 ``run_learning`` needs only an environment (``reset()``/``step(actions)`` as in
 ``l3_sim.core.domain``) and optionally a heuristic source; the node passes service clients, a
 batch run passes the cores themselves, so both produce identical episodes for one seed.
-Trials reset on their own; a trial that has finished its episodes is held (action -1).
+Trials reset on their own; a trial that has finished its episodes is held (action -1). A trial
+the domain restarts inside a continuing episode (``final_states`` != ``states`` without an end:
+the humanoid after reaching equilibrium or falling) ends an attempt for the learner (a terminal
+transition, traces cleared, a first action at the new state) while the episode's return and
+length go on.
 """
 
 from __future__ import annotations
@@ -118,10 +122,18 @@ def run_learning(
         final = np.asarray(result.final_states)
         terminated = np.asarray(result.terminated, dtype=bool)
         ended = active & (terminated | np.asarray(result.truncated, dtype=bool))
+        # a trial the domain restarted inside a continuing episode (the humanoid after a goal or
+        # a fall): for the learner the attempt ended there (no bootstrap across the restart), and
+        # it starts afresh from the new state; the episode's return and length go on
+        states = np.asarray(result.states)
+        restarted = active & ~ended & (final != states).any(axis=1)
+        stops = terminated | restarted
         total += np.where(active, result.rewards, 0.0)
         length += active
-        agent.step(active, result.rewards, terminated, final, mask_for(final, active & ~terminated), kind, sched.xi,
+        agent.step(active, result.rewards, stops, final, mask_for(final, active & ~stops), kind, sched.xi,
                    sched.eta, defer_update=True)  # fmt: skip
+        if restarted.any():
+            agent.start(restarted, states, mask_for(states, restarted), kind, sched.xi, sched.eta)
         if not ended.any():
             continue
         rows = np.flatnonzero(ended)
@@ -140,6 +152,5 @@ def run_learning(
         agent.overrides[rows] = 0
         restart = ended & (episode < episodes)
         if restart.any():
-            states = np.asarray(result.states)
             agent.start(restart, states, mask_for(states, restart), kind, sched.xi, sched.eta)
     return curves

@@ -217,17 +217,9 @@ class Humanoid:
         self.model = nao_model()
         self._pb = pybullet
         self._client = BulletClient(connection_mode=pybullet.GUI if s.gui else pybullet.DIRECT)
-        c = self._client
-        c.setGravity(0, 0, -9.81)
-        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / s.physics_hz, numSolverIterations=s.solver_iterations,
-                                    deterministicOverlappingPairs=1)  # fmt: skip
-        ground = c.createMultiBody(0, c.createCollisionShape(pybullet.GEOM_PLANE))
-        c.setCollisionFilterGroupMask(ground, -1, GROUND_GROUP, GROUND_GROUP | ROBOT_GROUP)
-        c.changeDynamics(ground, -1, lateralFriction=1.0)
         self._spacing = 1.0  # m between robots along y (they never touch: collisions are filtered)
         self._legs = 1 if s.legs == "merged" else 2  # joints: hip, knee, ankle per leg
         self._motor_joints = list(range(3 * self._legs))
-        self._robots = [self._build(i) for i in range(num_trials)]
 
         limits = np.array([JOINT_LIMITS_DEG[j] for j in JOINTS]) * DEG
         self._low, self._high = limits[:, 0], limits[:, 1]
@@ -241,6 +233,19 @@ class Humanoid:
         self.reset(seed)
 
     # -- model -------------------------------------------------------------------------------
+    def _world(self) -> None:
+        """A new physics world: ground and robots. Every ``reset`` builds one, so a run does not
+        depend on what the world did before (PyBullet's solver keeps contact and warm-start state)."""
+        c, s = self._client, self.settings
+        c.resetSimulation()
+        c.setGravity(0, 0, -9.81)
+        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / s.physics_hz, numSolverIterations=s.solver_iterations,
+                                    deterministicOverlappingPairs=1)  # fmt: skip
+        ground = c.createMultiBody(0, c.createCollisionShape(self._pb.GEOM_PLANE))
+        c.setCollisionFilterGroupMask(ground, -1, GROUND_GROUP, GROUND_GROUP | ROBOT_GROUP)
+        c.changeDynamics(ground, -1, lateralFriction=1.0)
+        self._robots = [self._build(i) for i in range(self.num_trials)]
+
     def _build(self, index: int) -> int:
         """One robot as a PyBullet multibody: the torso as base, per leg thigh, shank, foot."""
         c, pb, m = self._client, self._pb, self.model
@@ -313,6 +318,7 @@ class Humanoid:
     def reset(self, seed: int | None = None) -> ResetResult:
         if seed is not None:
             self.seed = seed
+        self._world()
         self._streams = trial_streams(self.seed, self.num_trials)
         self._targets = np.zeros((self.num_trials, 3))
         self._steps = np.zeros(self.num_trials, dtype=np.int64)
