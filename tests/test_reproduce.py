@@ -26,3 +26,30 @@ def test_reproduction_command_writes_its_folder(what, tmp_path, monkeypatch, cap
         assert len(metrics["run"]["algorithms"]) == 5 and (run_dir / "plots" / "fig7.png").is_file()
     if what == "fig2":
         assert "Fig. 4:" in out and (run_dir / "plots" / "t_test.png").is_file()
+
+
+HUMANOID_TINY = {
+    "trials": 2,
+    "source": {"episodes": 30, "domain_options": {"max_steps": 1000}},
+    "mapping": {"iterations": 4000},
+    "target": {"episodes": 2, "domain_options": {"episode_s": 1.0}},
+}
+
+
+@pytest.mark.parametrize("what", ["fig8", "fig10"])
+def test_humanoid_reproduction_writes_its_folder(what, tmp_path, monkeypatch, capsys):
+    pytest.importorskip("pybullet")
+    monkeypatch.chdir(tmp_path)
+    run_dir = tmp_path / reproduce.COMMANDS[what]("humanoid", overrides=HUMANOID_TINY, workers=1)
+    out = capsys.readouterr().out
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    if what == "fig8":
+        assert metrics["run"]["algorithms"] == ["Q-learning", "HAQL", "L3-Q"]
+        assert all(metrics[k]["curve"] == "goals" for k in metrics["run"]["algorithms"])
+        assert set(metrics["mapping"]) == {"hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none"}
+        assert "L3-Q differs from Q-learning" in out and "(paper: 350)" in out
+        for png in ("learning_curves.png", "t_test.png", "robot.png"):
+            assert (run_dir / "plots" / png).is_file()
+    else:
+        assert set(metrics["fig10"]) == {"hip", "knee", "ankle"}
+        assert (run_dir / "plots" / "fig10.png").is_file() and (run_dir / "plots" / "fig11.png").is_file()

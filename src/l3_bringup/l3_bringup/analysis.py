@@ -38,7 +38,7 @@ def bag_settings(path: str | Path) -> dict | None:
 
 
 def analyze(paths: list[Path], out_dir: Path, *, baseline: str | None = None, config: str | None = None) -> dict:
-    from l3_bringup.pipeline import experiment_metrics
+    from l3_bringup.pipeline import experiment_metrics, performance
 
     read = episode_curves(paths)
     for line in read.damage:
@@ -50,7 +50,8 @@ def analyze(paths: list[Path], out_dir: Path, *, baseline: str | None = None, co
     targets = {k: v.returns for k, v in read.curves.items() if k in exp.labels}
     if exp.baseline not in targets:
         raise ValueError(f"the bags hold no episodes of the baseline {exp.baseline!r}; learners: {sorted(read.curves)}")
-    ordered = {k: targets[k] for k in exp.labels if k in targets}
+    ordered = performance(exp, {k: targets[k] for k in exp.labels if k in targets},
+                          {k: read.curves[k].steps for k in exp.labels if k in targets})  # fmt: skip
     metrics = experiment_metrics(exp, ordered)
     doc = {
         **metrics,

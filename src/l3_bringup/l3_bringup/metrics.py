@@ -163,19 +163,24 @@ def format_table2(metrics: dict[str, dict], paper: dict[str, dict] | None = None
 
     A paper row is printed under a learner only when the run has the paper's size
     (``PAPER_SIZE``: trials, episodes); otherwise a last line says what size the paper's rows
-    are for instead of setting a small run's numbers beside them.
+    are for instead of setting a small run's numbers beside them. Curves of counts (``curve``
+    ``goals`` in the entries: the humanoid's goals per episode) print with one decimal and
+    unscaled totals.
     """
     thresholds = list(next(iter(metrics.values()))["time_to_threshold"])
-    head = ["Algorithm", "Jumpstart", "Asymptotic", "Total (×10³)", "Transfer ratio", *(f"ToT {t}" for t in thresholds)]
+    counts = any(m.get("curve") == "goals" for m in metrics.values())
+    scale, digits = (1.0, 1) if counts else (1000.0, 0)
+    total = "Total" if counts else "Total (×10³)"
+    head = ["Algorithm", "Jumpstart", "Asymptotic", total, "Transfer ratio", *(f"ToT {t}" for t in thresholds)]
     rows = [head]
     skipped = []
     for label, m in metrics.items():
         rows.append(
             [
                 label,
-                _pm(m["jumpstart"], m["jumpstart_std"]),
-                _pm(m["asymptotic_performance"], m["asymptotic_performance_std"]),
-                _pm(m["total_reward"], None, 1000.0),
+                _pm(m["jumpstart"], m["jumpstart_std"], digits=digits),
+                _pm(m["asymptotic_performance"], m["asymptotic_performance_std"], digits=digits),
+                _pm(m["total_reward"], None, scale),
                 _pm(m["transfer_ratio"], None, digits=2),
                 *("–" if m["time_to_threshold"][t] is None else str(m["time_to_threshold"][t]) for t in thresholds),
             ]

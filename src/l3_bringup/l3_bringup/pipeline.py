@@ -50,7 +50,7 @@ class RunOutputs:
 CURVES = ("return", "goals")
 
 
-def performance(exp: Experiment, outputs: RunOutputs) -> dict[str, np.ndarray]:
+def performance(exp: Experiment, returns: dict[str, np.ndarray], steps: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     """Per learner the per-episode figure the metrics and plots read (``metrics.curve``).
 
     ``return`` (default): the episode's return. ``goals``: how many steps of the episode
@@ -61,8 +61,8 @@ def performance(exp: Experiment, outputs: RunOutputs) -> dict[str, np.ndarray]:
     if curve not in CURVES:
         raise ValueError(f"unknown metrics.curve {curve!r}; expected one of {CURVES}")
     if curve == "return":
-        return outputs.target_returns
-    return {k: (v + outputs.target_steps[k]) / 2.0 for k, v in outputs.target_returns.items()}
+        return returns
+    return {k: (v + steps[k]) / 2.0 for k, v in returns.items()}
 
 
 def new_run_dir(experiment: str, root: Path = RUNS_DIR) -> Path:
@@ -123,9 +123,10 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
 
 
 def experiment_metrics(exp: Experiment, target_returns: dict[str, np.ndarray]) -> dict[str, dict]:
-    """The paper's metrics of each target learner, with the experiment's metric settings."""
+    """The paper's metrics of each target learner (of its ``performance`` curves), with the
+    experiment's metric settings; each entry names the curve it was computed on."""
     m = exp.settings.get("metrics", {})
-    return transfer_metrics(
+    out = transfer_metrics(
         target_returns,
         exp.baseline,
         asymptote_window=int(m.get("asymptote_window", 100)),
@@ -134,12 +135,15 @@ def experiment_metrics(exp: Experiment, target_returns: dict[str, np.ndarray]) -
         significance_window=int(m.get("significance_window", 25)),
         confidence=float(m.get("confidence", 0.99)),
     )
+    for entry in out.values():
+        entry["curve"] = m.get("curve", "return")
+    return out
 
 
 def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: str) -> dict:
     s = exp.settings
     m = s.get("metrics", {})
-    perf = performance(exp, outputs)
+    perf = performance(exp, outputs.target_returns, outputs.target_steps)
     metrics = experiment_metrics(exp, perf)
     doc = {
         **metrics,  # one key per algorithm, as printed
