@@ -18,7 +18,12 @@ what a target is checked against) with the best and the worst run beside it:
     in alternating rounds (each round against the mean of the floors either side of it);
   * case-query latency p50/p99 in-process at 500 .. 10^6 cases (Eq. 11, two projections), and
     over the case-base service beside an empty call (in turns, p50 of each);
-  * Hebbian mapping time for 100 000 iterations (5 runs).
+  * Hebbian mapping time for 100 000 iterations (5 runs);
+  * Experiment 2: the Acrobot on the batch engine (Q-learning, 30 trials, humanoid.yaml's
+    source settings) beside gymnasium's Acrobot-v1 stepping alone in Python; the humanoid's
+    control steps per second with 30 robots in one world, the Q-learning learner included
+    (lockstep runner), beside the same world stepped with random actions (no learner) and its
+    bare ``stepSimulation`` (motors held, no per-robot Python), 3 runs each in turns.
 """
 
 from __future__ import annotations
@@ -53,6 +58,8 @@ TARGETS = {
     "case_query_p50_us_500": ("<=", 20.0),
     "case_query_p50_us_1000000": ("<=", 200.0),
     "service_query_over_empty": ("<=", 2.0),
+    # the full Fig. 8 (3 learners x 30 trials x 400 episodes x 6000 control steps = 216 M) in 90 min
+    "humanoid_control_steps_per_s": (">=", 216e6 / 5400),
 }
 AUTHORS_CPP_STEPS_PER_S = {"sarsa": 420e3, "l3": 305e3}  # issue 5, g++ -O2, one core (not run here)
 
@@ -285,6 +292,73 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
     return out
 
 
+def acrobot(repeats: int = 3, episodes: int = 300) -> dict:
+    """Agent-steps/s of Q-learning on the Acrobot (30 trials, batch engine, humanoid.yaml's
+    source settings) and, in turns, env steps/s of gymnasium's Acrobot-v1 (one env, Python)."""
+    import gymnasium
+
+    from l3_bringup.engine import execute_batch
+    from l3_sim.core import make_domain
+
+    exp = Experiment(load_experiment("humanoid"))
+    job = replace(exp.source_job(), episodes=episodes, build_cases=())
+    warm = replace(job, episodes=2)
+    execute_batch(warm, make_domain(job.domain, job.trials, job.seed, **job.domain_options))
+    ours, gym_runs = [], []
+    actions = np.random.default_rng(0).integers(0, 3, 20_000)
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        result = execute_batch(job, make_domain(job.domain, job.trials, job.seed, **job.domain_options))
+        ours.append(float(result.curves.steps.sum()) / (time.perf_counter() - t0))
+        env = gymnasium.make("Acrobot-v1").unwrapped
+        env.reset(seed=0)
+        t0 = time.perf_counter()
+        for a in actions:
+            if env.step(int(a))[2]:
+                env.reset()
+        gym_runs.append(len(actions) / (time.perf_counter() - t0))
+        env.close()
+    out = {"agent_steps_per_s": spread(ours), "gymnasium_env_steps_per_s": spread(gym_runs), "trials": job.trials}
+    log(f"acrobot: {fmt_spread(out['agent_steps_per_s'], 1e3)} k agent-steps/s (30 trials, learner included); "
+        f"gymnasium Acrobot-v1 alone {fmt_spread(out['gymnasium_env_steps_per_s'], 1e3)} k env steps/s")  # fmt: skip
+    return out
+
+
+def humanoid(repeats: int = 3, seconds: float = 4.0) -> dict:
+    """Humanoid control steps/s (robot-steps: every trial's 20 ms step) with 30 robots in one
+    world: Q-learning on the lockstep runner (learner included), the domain alone with random
+    actions, and the world's bare ``stepSimulation`` (motors held), in turns."""
+    from l3_agent.core.job import execute
+    from l3_sim.core import make_domain
+
+    exp = Experiment(load_experiment("humanoid", {"target": {"episodes": 1, "domain_options": {"episode_s": seconds}}}))
+    job = exp.target_job("Q-learning")
+    execute(replace(job, trials=2), make_domain(job.domain, 2, job.seed, **job.domain_options))  # JIT warm-up
+    runs: dict[str, list[float]] = {"learner": [], "domain": [], "physics": []}
+    for _ in range(repeats):
+        env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
+        t0 = time.perf_counter()
+        result = execute(job, env)
+        runs["learner"].append(float(result.curves.steps.sum()) / (time.perf_counter() - t0))
+        actions = np.random.default_rng(0).integers(0, len(env.action_names), (200, env.num_trials))
+        env.reset(0)
+        t0 = time.perf_counter()
+        for a in actions:
+            env.step(a)
+        runs["domain"].append(actions.size / (time.perf_counter() - t0))
+        client, substeps = env._client, env.settings.physics_steps
+        t0 = time.perf_counter()
+        for _ in range(200 * substeps):
+            client.stepSimulation()
+        runs["physics"].append(200 * env.num_trials / (time.perf_counter() - t0))
+        env.close()
+    out = {f"{k}_robot_steps_per_s": spread(v) for k, v in runs.items()}
+    out["robots_per_world"] = job.trials
+    log("humanoid, 30 robots in one world, robot control steps/s: "
+        + "; ".join(f"{k} {fmt_spread(out[f'{k}_robot_steps_per_s'], 1e3, 1)} k" for k in runs))  # fmt: skip
+    return out
+
+
 def meets(name: str, value: float) -> bool:
     op, target = TARGETS[name]
     return value >= target if op == ">=" else value <= target if op == "<=" else value < target
@@ -321,6 +395,18 @@ def write_markdown(path: Path, doc: dict, verdicts: list) -> None:
             f"| 30 trials on {one['cores']} cores / that C++ on {one['cores']} cores (medians) | "
             f"{doc['ratios']['sarsa_30_trials_vs_cpp_all_cores']:.2f} | – | – | – |",
         ]
+    for text, d, scale, unit in (
+        ("humanoid, 30 robots in one world: the domain alone (random actions), robot steps/s",
+         doc["humanoid"]["domain_robot_steps_per_s"], 1e3, " k"),
+        ("humanoid: the same world's bare stepSimulation (motors held), robot steps/s",
+         doc["humanoid"]["physics_robot_steps_per_s"], 1e3, " k"),
+        ("Acrobot, Q-learning on the batch engine, 30 trials, agent-steps/s", doc["acrobot"]["agent_steps_per_s"],
+         1e3, " k"),
+        ("gymnasium Acrobot-v1 alone (one env, Python), env steps/s", doc["acrobot"]["gymnasium_env_steps_per_s"],
+         1e3, " k"),
+    ):  # fmt: skip
+        lines.append(f"| {text} | {d['median'] / scale:.1f}{unit} | {d['best'] / scale:.1f}{unit} | "
+                     f"{d['worst'] / scale:.1f}{unit} | – |")  # fmt: skip
     r = doc["ratios"]
     lines.append(
         f"| per core: SARSA(λ) / L3-SARSA(λ) over the authors' one-core C++ figure (420 k / 305 k steps/s) | "
@@ -344,6 +430,9 @@ def main(argv: list[str] | None = None) -> int:
     map_s = mapping_time()
     log("case queries ...")
     queries = case_queries(sizes, 500 if args.quick else 2000)
+    log("Experiment 2: the Acrobot and the humanoid ...")
+    acro = acrobot(2 if args.quick else 3, 100 if args.quick else 300)
+    hum = humanoid(2 if args.quick else 3, 4.0 if args.quick else 10.0)
     log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
     t2 = table2(episodes, 1 if args.quick else 2)
     g = {} if args.no_graph else graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
@@ -377,6 +466,10 @@ def main(argv: list[str] | None = None) -> int:
         "mapping_100k_s": map_s["median"],
         "mapping_100k_s_spread": map_s,
         "one_core": one_core,
+        "acrobot_steps_per_s": acro["agent_steps_per_s"]["median"],
+        "acrobot": acro,
+        "humanoid_control_steps_per_s": hum["learner_robot_steps_per_s"]["median"],
+        "humanoid": hum,
         "ratios": {
             # like with like: the 30 trials on every core over the C++ learner on every core
             "sarsa_30_trials_vs_cpp_all_cores": sarsa / cpp_all if cpp_all else None,
@@ -401,6 +494,13 @@ def main(argv: list[str] | None = None) -> int:
         (f"Table-2 experiment wall s ({episodes} target episodes)", t2["wall_s"], None, "table2_wall_s", None),
         ("peak RSS MiB", t2["peak_rss_mib"], None, "peak_rss_mib", None),
         ("Hebbian mapping 100k iterations s", map_s["median"], map_s, "mapping_100k_s", (1e-3, 0, " ms")),
+        (
+            "humanoid robot control steps/s, 30 robots, Q-learning incl.",
+            hum["learner_robot_steps_per_s"]["median"],
+            hum["learner_robot_steps_per_s"],
+            "humanoid_control_steps_per_s",
+            (1e3, 1, " k"),
+        ),
     ]
     for m in ("500", "1000000"):
         if m in queries:
@@ -435,6 +535,15 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{f'30 trials / the same C++ on {cores} cores at once':<58} "
               f"{sarsa / 1e3:.0f} k / {fmt_spread(one_core['cpp_all_cores_steps_per_s'], 1e3)} k = "
               f"{r['sarsa_30_trials_vs_cpp_all_cores']:.2f}")  # fmt: skip
+    print(
+        f"{'humanoid robot steps/s: domain alone; bare stepSimulation':<58} "
+        f"{fmt_spread(hum['domain_robot_steps_per_s'], 1e3, 1)} k; "
+        f"{fmt_spread(hum['physics_robot_steps_per_s'], 1e3, 1)} k"
+    )
+    print(
+        f"{'Acrobot agent-steps/s (30 trials, engine); gymnasium env':<58} "
+        f"{fmt_spread(acro['agent_steps_per_s'], 1e3)} k; {fmt_spread(acro['gymnasium_env_steps_per_s'], 1e3)} k"
+    )
     per_core = r["sarsa_per_core_vs_authors_cpp_figure"], r["l3_per_core_vs_authors_cpp_figure"]
     print(f"per core, against the authors' one-core C++ figure (420 k/s SARSA, 305 k/s L3; issue 5, not run "
           f"here): {per_core[0]:.2f}x, {per_core[1]:.2f}x")  # fmt: skip

@@ -55,7 +55,7 @@ target:                         # Stage 3: the humanoid, Q-learning / HAQL / L3-
   learner: {algorithm: q_learning, alpha: 0.25, gamma: 0.9, epsilon: 0.1}   # Sec. 5.2
   # tabular (one tiling) over (ankle, knee, hip, torso pitch, pitch rate): 2.5 deg per joint and
   # pitch cell, 0.25 rad/s per rate cell
-  tile_coding: {num_tilings: 1, memory_size: 1048576, num_actions: 7,
+  tile_coding: {num_tilings: 1, memory_size: 262144, num_actions: 7,
                 tile_widths: [0.0436, 0.0436, 0.0436, 0.0436, 0.25]}
   projections: [[0, 1, 3, 4]]   # (ankle, knee, ...) read as (theta1, theta2, ...): velocities out of scope
   action_projection: [0, 0, -1, -1, -1, -1, 0]   # transfer to the hip: hip+, hip- and none take cases
