@@ -40,6 +40,8 @@ filtered out, each robot touches only the ground), stepped at ``physics_hz`` wit
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
 from dataclasses import dataclass, fields, replace
 
 import numpy as np
@@ -130,6 +132,20 @@ def nao_model() -> NaoModel:
                     ankle_offset=(0.0, 0.0, -0.10), sole_below_ankle=0.05)  # fmt: skip
 
 
+@contextlib.contextmanager
+def _quiet_stdout():
+    """Silence the process's C-level standard output for the duration (file descriptor 1)."""
+    sys.stdout.flush()
+    saved = os.dup(1)
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            yield
+    finally:
+        os.dup2(saved, 1)
+        os.close(saved)
+
+
 def _centre_of_mass(parts: tuple[Part, ...]) -> np.ndarray:
     masses = np.array([p.mass for p in parts])
     return (masses[:, None] * np.array([p.centre for p in parts])).sum(axis=0) / masses.sum()
@@ -216,7 +232,8 @@ class Humanoid:
         self.seed = seed
         self.model = nao_model()
         self._pb = pybullet
-        self._client = BulletClient(connection_mode=pybullet.GUI if s.gui else pybullet.DIRECT)
+        with _quiet_stdout():  # PyBullet's C code prints "argv[0]=" on every connect
+            self._client = BulletClient(connection_mode=pybullet.GUI if s.gui else pybullet.DIRECT)
         self._spacing = 1.0  # m between robots along y (they never touch: collisions are filtered)
         self._legs = 1 if s.legs == "merged" else 2  # joints: hip, knee, ankle per leg
         self._motor_joints = list(range(3 * self._legs))
