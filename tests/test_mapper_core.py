@@ -96,3 +96,17 @@ def test_table5_acrobot_to_humanoid_for_at_least_9_of_10_seeds():
                             s["target"]["domain_options"]).table()  # fmt: skip
         hits += all(table[t] == a for t, a in TABLE5.items())
     assert hits >= 9
+
+
+@pytest.mark.slow
+def test_one_car_at_a_time_gives_table1_like_the_batched_mapping():
+    """``mapping.parallel: 1`` (map2Dto3D.cpp: one car of each kind, 500 000 sequential steps)
+    gives Table 1 as the default 1000 cars per batch do (README: 10 of 10 seeds with
+    ``l3 reproduce table1 --set mapping.parallel=1``; one seed here, about a minute)."""
+    from l3_bringup.experiment import load_experiment
+    from l3_bringup.inprocess import run_mapping
+
+    s = load_experiment("mountain_car")
+    mapping = run_mapping({**s["mapping"], "parallel": 1}, "mountain_car_2d", "mountain_car_3d", 0,
+                          s["source"]["domain_options"], s["target"]["domain_options"])  # fmt: skip
+    assert mapping.table() == TABLE1
