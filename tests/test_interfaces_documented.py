@@ -25,7 +25,7 @@ ENTRY = re.compile(r"^    (\w+) \(([^)]+)\)")
 
 def documented(doc: str) -> dict[str, dict[str, str]]:
     """Section name -> {entry name: type} from 'Services:', 'Topics ...:', 'Parameters:' blocks."""
-    sections: dict[str, dict[str, str]] = {"Services": {}, "Topics": {}, "Parameters": {}}
+    sections: dict[str, dict[str, str]] = {"Services": {}, "Topics": {}, "Joint topics": {}, "Parameters": {}}
     current = None
     for line in doc.splitlines():
         head = next((s for s in sections if line.startswith(s)), None)
@@ -49,13 +49,19 @@ def node_classes():
     return [SimNode, AgentNode, CaseBaseNode, MapperNode]
 
 
-@pytest.mark.parametrize("cls", node_classes(), ids=lambda c: c.__name__)
-def test_node_interfaces_match_docstring(graph, cls):
+CASES = [(cls, {}) for cls in node_classes()]
+CASES.append((CASES[0][0], {"domain": "humanoid"}))  # the sim node with a domain that has joints
+
+
+@pytest.mark.parametrize(("cls", "parameters"), CASES, ids=lambda c: getattr(c, "__name__", "") or str(c))
+def test_node_interfaces_match_docstring(graph, cls, parameters):
     import sys
 
     doc = sys.modules[cls.__module__].__doc__
     want = documented(doc)
-    node = graph.add(cls, "/doc")
+    if parameters.get("domain") == "humanoid":
+        want["Topics"] |= want["Joint topics"]
+    node = graph.add(cls, "/doc", parameters)
     name, ns = node.get_name(), node.get_namespace()
 
     def services():

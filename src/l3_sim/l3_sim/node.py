@@ -9,10 +9,12 @@ Services (relative to the node's namespace):
 Topics (published, reliable, keep-last 100, for observers and the recorder):
     state (l3_msgs/msg/BatchState): states of all trials after every reset and step.
     action (l3_msgs/msg/BatchAction): the actions each step applied.
-    joint_states (sensor_msgs/msg/JointState): domains with joints (the humanoid): every trial's
-        joint angles after every reset and step, named trial<i>/<joint> (rad).
-    torso_poses (geometry_msgs/msg/PoseArray): domains with joints: every trial's torso pose
-        in the "world" frame (m, quaternion), for rviz or Foxglove.
+
+Joint topics (advertised once a domain with joints, the humanoid, is loaded; same QoS):
+    joint_states (sensor_msgs/msg/JointState): every trial's joint angles after every reset
+        and step, named trial<i>/<joint> (rad).
+    torso_poses (geometry_msgs/msg/PoseArray): every trial's torso pose in the "world" frame
+        (m, quaternion), for rviz or Foxglove.
 
 Parameters:
     domain (string, "mountain_car_2d"): domain at start-up (see l3_sim.core.DOMAINS).
@@ -58,12 +60,18 @@ class SimNode(Node):
         self._publish = bool(p("publish_state").value)
         self.state_pub = self.create_publisher(BatchState, "state", OBSERVER_QOS)
         self.action_pub = self.create_publisher(BatchAction, "action", OBSERVER_QOS)
-        self.joint_pub = self.create_publisher(JointState, "joint_states", OBSERVER_QOS)
-        self.pose_pub = self.create_publisher(PoseArray, "torso_poses", OBSERVER_QOS)
+        self.joint_pub = self.pose_pub = None
+        self._offer_joint_topics()
         self.create_service(ResetDomain, "reset", guarded(self, "reset")(self._on_reset))
         self.create_service(StepDomain, "step", guarded(self, "step")(self._on_step))
         self.get_logger().info(f"serving {self.domain.name} x {self.domain.num_trials} trials")
         declare_service_introspection(self)
+
+    def _offer_joint_topics(self) -> None:
+        """Advertise the joint topics once the domain has joints (optional domain methods)."""
+        if self.joint_pub is None and hasattr(self.domain, "joint_positions"):
+            self.joint_pub = self.create_publisher(JointState, "joint_states", OBSERVER_QOS)
+            self.pose_pub = self.create_publisher(PoseArray, "torso_poses", OBSERVER_QOS)
 
     def _reset_counters(self) -> None:
         n = self.domain.num_trials
@@ -78,6 +86,7 @@ class SimNode(Node):
         if (name, trials, options) != (self.domain.name, self.domain.num_trials, self._options):
             self.domain = make_domain(name, trials, seed, **options)  # raises on bad input, keeps the old one
             self._options = options
+            self._offer_joint_topics()
         states = self.domain.reset(seed).states
         self._reset_counters()
         self._emit(states)
@@ -118,10 +127,12 @@ class SimNode(Node):
             stamp = self.get_clock().now().to_msg()
             self.state_pub.publish(state_message(self.domain, states, self._episodes, self._steps, stamp))
         # optional domain methods (l3_sim.core.humanoid): joints and torso poses for viewers
-        if hasattr(self.domain, "joint_positions") and self.joint_pub.get_subscription_count():
+        if not hasattr(self.domain, "joint_positions"):
+            return
+        if self.joint_pub.get_subscription_count():
             stamp = stamp or self.get_clock().now().to_msg()
             self.joint_pub.publish(joint_state_message(self.domain.joint_names, self.domain.joint_positions(), stamp))
-        if hasattr(self.domain, "torso_poses") and self.pose_pub.get_subscription_count():
+        if self.pose_pub.get_subscription_count():
             stamp = stamp or self.get_clock().now().to_msg()
             self.pose_pub.publish(torso_pose_message(self.domain.torso_poses(), stamp))
 
