@@ -1,9 +1,9 @@
 """The batch engine: a whole learning job (physics, CB-HARL choice, case retrieval, TD update)
 in one compiled loop per trial, the trials spread over the machine's cores.
 
-It composes the njit pieces of the package cores -- ``l3_sim.core.mountain_car.mountain_car_step``
-(Eq. 9), ``l3_casebase.core.index.best_case`` (Eqs. 8, 11, 14), ``l3_agent.core.heuristics``
-masks (Eqs. 12, 13), ``l3_agent.core.schedule`` (xi, eta, cutoff, kill switch) and
+It composes the njit pieces of the package cores -- ``l3_sim.core.physics.physics_step`` (Eq. 9
+of the mountain cars, the Acrobot), ``l3_casebase.core.index.best_case`` (Eqs. 8, 11, 14),
+``l3_agent.core.heuristics`` masks (Eqs. 12, 13), ``l3_agent.core.schedule`` (xi, eta, cutoff, kill switch) and
 ``l3_agent.core.td.start_trial``/``learn_trial`` (Eqs. 1-4) -- in the order the lockstep runner
 (``l3_agent.core.runner.run_learning``) calls them through Python, so the episodes are the same
 bit for bit (tests/test_engine.py). Trials are independent (own weights, traces, random
@@ -31,14 +31,10 @@ from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, learn_trial, start_trial,
 from l3_casebase.core import CaseBase
 from l3_casebase.core.index import METRICS, NO_GRID, STACK_SIZE, best_case, build_tree, threshold_cost
 from l3_casebase.core.retrieval import check_query, retrieve
-from l3_sim.core.acrobot import KERNEL_ID as ACROBOT
-from l3_sim.core.acrobot import acrobot_step
 from l3_sim.core.domain import DomainKernel
-from l3_sim.core.mountain_car import KERNEL_ID as MOUNTAIN_CAR
-from l3_sim.core.mountain_car import mountain_car_step
+from l3_sim.core.physics import COMPILED_PHYSICS, physics_step
 
 NO_HEURISTIC, STATE_RULES, CASES = 0, 1, 2
-COMPILED_PHYSICS = (MOUNTAIN_CAR, ACROBOT)  # DomainKernel.kind values _env_step can run
 EPISODES_PER_CALL = 25  # between progress reports and stop checks
 
 
@@ -156,14 +152,6 @@ def _mask_for(i, state, hk, sched, srule, mask_row, point, stack):
         _case_mask(state, hk, mask_row, point, stack)
 
 
-@njit(cache=True, inline="always")
-def _env_step(kind, state, push, action, params):
-    """The compiled physics of ``kind`` (``run_batch`` rejects kinds without any)."""
-    if kind == ACROBOT:
-        return acrobot_step(state, push, action, params)
-    return mountain_car_step(state, push, action, params)
-
-
 @njit(cache=True)
 def _begin(starts, ep, hk, sched, srule, rule, coder, lr, mask):
     for i in range(ep.state.shape[0]):
@@ -187,7 +175,7 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
     state, mask_row, point, stack = ep.state[i], mask[i], ep.point[i], ep.stack[i]
     rows = trial_rows(lr, i)
     while ep.episode[i] < last:
-        reward, terminated = _env_step(kind, state, push, lr.actions[i], params)
+        reward, terminated = physics_step(kind, state, push, lr.actions[i], params)
         ep.env_steps[i] += 1
         truncated = not terminated and ep.env_steps[i] >= max_steps
         ep.total[i] += reward

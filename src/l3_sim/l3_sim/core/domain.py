@@ -10,18 +10,22 @@ many others run beside them.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Protocol
+from dataclasses import dataclass, fields, replace
+from typing import Protocol, TypeVar
 
 import numpy as np
+
+from l3_sim.core.physics import step_trials
+
+Settings = TypeVar("Settings")
 
 
 @dataclass(frozen=True)
 class DomainKernel:
     """A domain as the batch engine runs it (``l3_bringup.engine``): compiled physics, no Python.
 
-    ``kind`` selects the njit step function (``l3_sim.core.mountain_car.KERNEL_ID``: 0,
-    ``l3_sim.core.acrobot.KERNEL_ID``: 1), which reads ``params``; ``push`` (A, k) is the action
+    ``kind`` selects the njit step function (``l3_sim.core.physics``: ``MOUNTAIN_CAR`` 0,
+    ``ACROBOT`` 1), which reads ``params``; ``push`` (A, k) is the action
     table (per-axis pushes, or the Acrobot's torque); ``starts`` (N, E, d) holds every
     episode's start state, drawn from the trials' own streams. Domains without compiled physics
     (the PyBullet humanoid) have no ``kernel`` method and run through the lockstep runner.
@@ -107,3 +111,66 @@ class TrialStreams:
 def trial_streams(seed: int | None, num_trials: int) -> TrialStreams:
     """One independent numpy Generator per trial, derived from ``seed``."""
     return TrialStreams(seed, num_trials)
+
+
+def with_options(base: Settings, options: dict | None, what: str) -> Settings:
+    """``base`` (a settings dataclass) with the keys of ``options`` replaced; unknown keys raise
+    ValueError naming the ``what`` settings that exist."""
+    if not options:
+        return base
+    known = {f.name for f in fields(base)}
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise ValueError(f"unknown {what} setting(s) {unknown}; known: {sorted(known)}")
+    return replace(base, **options)
+
+
+class CompiledDomain:
+    """The ``Domain`` protocol's reset and step, and the batch engine's ``kernel``, for domains
+    whose physics is compiled (``l3_sim.core.physics``).
+
+    A subclass provides ``kind`` (its ``DomainKernel.kind``), ``push`` (its action table),
+    ``settings.max_steps``, ``_params`` (its kernel parameters), ``num_trials``, ``seed``,
+    ``state_names`` and ``_draw_starts(streams, trials)`` (start states of ``trials``, one draw
+    from each one's stream), then calls ``reset`` at the end of its construction.
+    """
+
+    def reset(self, seed: int | None = None) -> ResetResult:
+        if seed is not None:
+            self.seed = seed
+        self._streams = trial_streams(self.seed, self.num_trials)
+        self._state = np.empty((self.num_trials, len(self.state_names)))
+        self._steps = np.zeros(self.num_trials, dtype=np.int64)
+        self._start(np.arange(self.num_trials))
+        return ResetResult(states=self.states())
+
+    def states(self) -> np.ndarray:
+        """Current states, shape (N, d)."""
+        return self._state.copy()
+
+    def _start(self, trials: np.ndarray) -> None:
+        self._state[trials] = self._draw_starts(self._streams, trials)
+        self._steps[trials] = 0
+
+    def kernel(self, episodes: int) -> DomainKernel:
+        """This domain for the batch engine: physics id, parameters and every episode's start.
+
+        The starts are drawn from the same per-trial streams, in the same order, as ``reset``
+        followed by ``episodes`` episodes of ``step`` would draw them.
+        """
+        streams = trial_streams(self.seed, self.num_trials)
+        every_trial = np.arange(self.num_trials)
+        starts = np.stack([self._draw_starts(streams, every_trial) for _ in range(episodes)], axis=1)
+        return DomainKernel(self.kind, self._params, self.push, self.settings.max_steps, starts)
+
+    def step(self, actions: np.ndarray) -> StepResult:
+        acts = validate_actions(actions, self.num_trials, len(self.action_names))
+        n = self.num_trials
+        rewards, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+        step_trials(self.kind, self._state, acts, self.push, self._params, self._steps, self.settings.max_steps,
+                    rewards, terminated, truncated)  # fmt: skip
+        final = self.states()
+        ended = np.flatnonzero(terminated | truncated)
+        if len(ended):
+            self._start(ended)
+        return StepResult(self.states(), final, rewards, terminated, truncated)

@@ -42,11 +42,11 @@ from __future__ import annotations
 import contextlib
 import os
 import sys
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
-from l3_sim.core.domain import ResetResult, StepResult, trial_streams, validate_actions
+from l3_sim.core.domain import ResetResult, StepResult, trial_streams, validate_actions, with_options
 
 DEG = np.pi / 180.0
 ACTION_NAMES = ("hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none")
@@ -200,14 +200,6 @@ class HumanoidSettings:
     @property
     def max_steps(self) -> int:
         return round(self.episode_s / self.control_s)
-
-    @classmethod
-    def from_options(cls, options: dict | None) -> HumanoidSettings:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options or {}) - known)
-        if unknown:
-            raise ValueError(f"unknown humanoid setting(s) {unknown}; known: {sorted(known)}")
-        return replace(cls(), **(options or {}))
 
 
 class Humanoid:
@@ -456,4 +448,4 @@ class Humanoid:
 
 def humanoid(num_trials: int = 1, seed: int | None = None, **options) -> Humanoid:
     """The paper's humanoid stabilisation task (state ankle, knee, hip, torso pitch and rate)."""
-    return Humanoid(num_trials, seed, HumanoidSettings.from_options(options))
+    return Humanoid(num_trials, seed, with_options(HumanoidSettings(), options, "humanoid"))

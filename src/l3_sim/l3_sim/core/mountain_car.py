@@ -23,14 +23,13 @@ Where the paper and the authors' code differ, the setting is named and defaults 
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit
 
-from l3_sim.core.domain import DomainKernel, ResetResult, StepResult, trial_streams, validate_actions
+from l3_sim.core.domain import CompiledDomain, with_options
+from l3_sim.core.physics import MOUNTAIN_CAR
 
-KERNEL_ID = 0  # l3_sim.core.domain.DomainKernel.kind of every mountain car
 _WALLS = {"none": 0, "left": 1, "both": 2}
 
 START_MODES = ("fixed", "uniform", "gym")
@@ -63,7 +62,7 @@ class MountainCarSettings:
             raise ValueError("max_steps must be >= 1")
 
     def kernel_params(self) -> np.ndarray:
-        """The settings as the float vector ``mountain_car_step`` reads."""
+        """The settings as the float vector ``l3_sim.core.physics.mountain_car_step`` reads."""
         return np.array(
             [
                 self.thrust,
@@ -76,66 +75,13 @@ class MountainCarSettings:
             ]
         )
 
-    @classmethod
-    def from_options(cls, base: MountainCarSettings, options: dict | None) -> MountainCarSettings:
-        """``base`` with the keys of ``options`` replaced; unknown keys raise ValueError."""
-        if not options:
-            return base
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(options) - known)
-        if unknown:
-            raise ValueError(f"unknown mountain-car setting(s) {unknown}; known: {sorted(known)}")
-        return replace(base, **options)
-
-
-@njit(cache=True, inline="always")
-def mountain_car_step(state, push, action, params):
-    """Advance one car by Eq. 9 in place; return (reward, terminated).
-
-    ``state`` is (q, q_dot) per axis, ``push[action]`` the action's row of {-1, 0, 1} per axis,
-    ``params`` ``MountainCarSettings.kernel_params()``. The batch engine and ``MountainCar``
-    both call this, so in-process and graph runs share one implementation of the physics.
-    """
-    thrust, gravity, v_max, p_min, p_max, goal, walls = (
-        params[0],
-        params[1],
-        params[2],
-        params[3],
-        params[4],
-        params[5],
-        params[6],
-    )
-    at_goal = True
-    for k in range(push.shape[1]):
-        pos = state[2 * k]
-        vel = state[2 * k + 1] + thrust * push[action, k] - gravity * np.cos(3.0 * pos)
-        vel = min(max(vel, -v_max), v_max)
-        pos = min(max(pos + vel, p_min), p_max)
-        if walls >= 1 and pos == p_min and vel < 0.0:
-            vel = 0.0
-        if walls == 2 and pos == p_max and vel > 0.0:
-            vel = 0.0
-        state[2 * k] = pos
-        state[2 * k + 1] = vel
-        if pos < goal:
-            at_goal = False
-    return -1.0, at_goal
-
-
-@njit(cache=True)
-def _step_all(states, actions, push, params, steps, max_steps, rewards, terminated, truncated):
-    for i in range(states.shape[0]):
-        if actions[i] < 0:
-            rewards[i], terminated[i], truncated[i] = 0.0, False, False
-            continue
-        rewards[i], terminated[i] = mountain_car_step(states[i], push, actions[i], params)
-        steps[i] += 1
-        truncated[i] = not terminated[i] and steps[i] >= max_steps
-
 
 @dataclass
-class MountainCar:
-    """``num_trials`` mountain cars with ``len(push)`` axes, stepped in lockstep."""
+class MountainCar(CompiledDomain):
+    """``num_trials`` mountain cars with ``len(push)`` axes, stepped in lockstep (the physics:
+    ``l3_sim.core.physics.mountain_car_step``)."""
+
+    kind = MOUNTAIN_CAR  # DomainKernel.kind
 
     name: str
     state_names: tuple[str, ...]
@@ -161,15 +107,6 @@ class MountainCar:
     def num_axes(self) -> int:
         return int(self.push.shape[1])
 
-    def reset(self, seed: int | None = None) -> ResetResult:
-        if seed is not None:
-            self.seed = seed
-        self._streams = trial_streams(self.seed, self.num_trials)
-        self._state = np.empty((self.num_trials, 2 * self.num_axes))
-        self._steps = np.zeros(self.num_trials, dtype=np.int64)
-        self._start(np.ones(self.num_trials, dtype=bool))
-        return ResetResult(states=self.states())
-
     @property
     def _pos(self) -> np.ndarray:
         return self._state[:, 0::2]  # a view: writing it moves the cars
@@ -177,10 +114,6 @@ class MountainCar:
     @property
     def _vel(self) -> np.ndarray:
         return self._state[:, 1::2]
-
-    def states(self) -> np.ndarray:
-        """Current states, shape (N, 2 * axes), order (q, q_dot) per axis."""
-        return self._state.copy()
 
     def _draw_starts(self, streams, trials: np.ndarray) -> np.ndarray:
         """Start states (q, q_dot per axis) of ``trials``, one draw from each one's stream.
@@ -200,34 +133,6 @@ class MountainCar:
                 out[row, 0::2] = rng.uniform(-0.6, -0.4, self.num_axes)
         return out
 
-    def _start(self, which: np.ndarray) -> None:
-        trials = np.flatnonzero(which)
-        self._state[trials] = self._draw_starts(self._streams, trials)
-        self._steps[trials] = 0
-
-    def kernel(self, episodes: int) -> DomainKernel:
-        """This domain for the batch engine: physics id, parameters and every episode's start.
-
-        The starts are drawn from the same per-trial streams, in the same order, as
-        ``reset`` followed by ``episodes`` episodes of ``step`` would draw them.
-        """
-        streams = trial_streams(self.seed, self.num_trials)
-        every_trial = np.arange(self.num_trials)
-        starts = np.stack([self._draw_starts(streams, every_trial) for _ in range(episodes)], axis=1)
-        return DomainKernel(KERNEL_ID, self._params, self.push, self.settings.max_steps, starts)
-
-    def step(self, actions: np.ndarray) -> StepResult:
-        s = self.settings
-        acts = validate_actions(actions, self.num_trials, len(self.action_names))
-        n = self.num_trials
-        rewards, terminated, truncated = np.zeros(n), np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
-        _step_all(self._state, acts, self.push, self._params, self._steps, s.max_steps, rewards, terminated, truncated)
-        final = self.states()
-        ended = terminated | truncated
-        if ended.any():
-            self._start(ended)
-        return StepResult(self.states(), final, rewards, terminated, truncated)
-
 
 MC2D_DEFAULTS = MountainCarSettings()
 MC3D_DEFAULTS = MountainCarSettings(max_steps=5000, inelastic_walls="both")
@@ -241,7 +146,7 @@ def mountain_car_2d(num_trials: int = 1, seed: int | None = None, **options) -> 
         action_names=("left", "neutral", "right"),
         push=np.array([[-1.0], [0.0], [1.0]]),
         num_trials=num_trials,
-        settings=MountainCarSettings.from_options(MC2D_DEFAULTS, options),
+        settings=with_options(MC2D_DEFAULTS, options, "mountain-car"),
         seed=seed,
     )
 
@@ -254,6 +159,6 @@ def mountain_car_3d(num_trials: int = 1, seed: int | None = None, **options) -> 
         action_names=("neutral", "west", "east", "south", "north"),
         push=np.array([[0.0, 0.0], [-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]]),
         num_trials=num_trials,
-        settings=MountainCarSettings.from_options(MC3D_DEFAULTS, options),
+        settings=with_options(MC3D_DEFAULTS, options, "mountain-car"),
         seed=seed,
     )
