@@ -332,6 +332,7 @@ class Humanoid:
         self._targets = np.zeros((self.num_trials, 3))
         self._steps = np.zeros(self.num_trials, dtype=np.int64)
         self._state = np.zeros((self.num_trials, len(STATE_NAMES)))
+        self._height = np.zeros(self.num_trials)  # torso centre of mass above the ground (m)
         self._start(np.arange(self.num_trials))
         return ResetResult(self._state.copy())
 
@@ -370,17 +371,17 @@ class Humanoid:
         for i in trials:
             body = self._robots[int(i)]
             joints = c.getJointStates(body, [0, 1, 2])
-            _, orn = c.getBasePositionAndOrientation(body)
+            pos, orn = c.getBasePositionAndOrientation(body)
             _, ang = c.getBaseVelocity(body)
             pitch = c.getEulerFromQuaternion(orn)[1]
             self._state[i] = [joints[2][0], joints[1][0], joints[0][0], pitch, ang[1]]
+            self._height[i] = pos[2]
 
     def _standing_and_balanced(self) -> tuple[np.ndarray, np.ndarray]:
         """Per trial: fallen, and at the goal (upright, slow, standing)."""
-        s, c = self.settings, self._client
-        heights = np.array([c.getBasePositionAndOrientation(b)[0][2] for b in self._robots])
+        s = self.settings
         pitch, rate = self._state[:, 3], self._state[:, 4]
-        fallen = (np.abs(pitch) > s.fall_pitch_deg * DEG) | (heights < s.fall_height)
+        fallen = (np.abs(pitch) > s.fall_pitch_deg * DEG) | (self._height < s.fall_height)
         goal = ~fallen & (np.abs(pitch) <= s.goal_pitch_deg * DEG) & (np.abs(rate) <= s.goal_rate)
         return fallen, goal
 
