@@ -19,7 +19,8 @@ from l3_bringup import plots
 from l3_bringup.experiment import Experiment, deep_merge, load_experiment
 from l3_bringup.inprocess import run_mapping
 from l3_bringup.metrics import PAPER_TABLE2, format_table2, significant_until, t_test
-from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_inprocess, write_run
+from l3_bringup.pipeline import algorithm_metrics, new_run_dir, performance, run_inprocess, write_run
+from l3_sim.core.humanoid import ACTION_NAMES, STATE_NAMES
 
 PAPER_TABLE1 = {"neutral": "neutral", "north": "right", "east": "right", "south": "left", "west": "left"}
 
@@ -102,20 +103,19 @@ def fig8(config: str = "humanoid", overrides: dict | None = None, workers: int |
          quick: bool = False) -> str:  # fmt: skip
     """Fig. 8 (goals per episode of Q-learning, HAQL, L3-Q, error bars) and Fig. 9 (|T| of
     L3-Q against each, 99 % line): ``plots/learning_curves.png``, ``plots/t_test.png``."""
-    _, _, doc, run_dir = _run(config, _humanoid_overrides(overrides, quick), "fig8", workers)
-    goals = {k: np.load(run_dir / "curves.npz")[f"goals/{k}"] for k in doc["run"]["algorithms"]}
+    exp, outputs, doc, run_dir = _run(config, _humanoid_overrides(overrides, quick), "fig8", workers)
+    goals = performance(exp, outputs.target_returns, outputs.target_steps)
     print(_goals_table(doc))
-    window = int(load_experiment(config)["metrics"].get("significance_window", 25))
+    m = exp.settings["metrics"]
     lines = []
     for other, paper in PAPER_FIG8_SIGNIFICANT_UNTIL.items():
         if "L3-Q" in goals and other in goals:
-            t_abs, critical = t_test(goals["L3-Q"], goals[other])
-            ours = significant_until(t_abs, critical, window)
+            t_abs, critical = t_test(goals["L3-Q"], goals[other], float(m.get("confidence", 0.99)))
+            ours = significant_until(t_abs, critical, int(m.get("significance_window", 25)))
             lines.append(f"L3-Q differs from {other} at 99 % until episode {ours} (paper: {paper})")
     print("\n".join(lines))
     (run_dir / "fig8.md").write_text(_goals_table(doc) + "\n\n" + "\n".join(lines) + "\n")
-    options = load_experiment(config, overrides)["target"].get("domain_options")
-    frames = robot_frames(options, Path(run_dir) / "plots" / "robot.png")
+    frames = robot_frames(exp.settings["target"].get("domain_options"), run_dir / "plots" / "robot.png")
     print(f"Fig. 8: {run_dir}/plots/learning_curves.png\nFig. 9: {run_dir}/plots/t_test.png\nrobot: {frames}")
     return str(run_dir)
 
@@ -134,7 +134,7 @@ def robot_frames(domain_options: dict | None, path: Path, seed: int = 7, max_ste
     env = make_domain("humanoid", 1, seed, **options)
 
     def hip_towards_upright(state: np.ndarray) -> np.ndarray:
-        return np.array([ACTION_ORDER.index("hip-" if state[3] > 0 else "hip+")])
+        return np.array([ACTION_NAMES.index("hip-" if state[3] > 0 else "hip+")])
 
     try:
         state, steps, reached = env.reset(seed).states[0], 0, False
@@ -155,7 +155,7 @@ def robot_frames(domain_options: dict | None, path: Path, seed: int = 7, max_ste
         env.close()
 
 
-TRANSFER_JOINTS = {"hip": 2, "knee": 1, "ankle": 0}  # humanoid state index of each joint's angle
+TRANSFER_JOINTS = ("hip", "knee", "ankle")
 
 
 def fig10(config: str = "humanoid", overrides: dict | None = None, workers: int | None = None,
@@ -165,19 +165,18 @@ def fig10(config: str = "humanoid", overrides: dict | None = None, workers: int 
     consequence) and its own actions (and ``none``) as the ones cases may favour."""
     base = _humanoid_overrides(overrides, quick)
     curves, docs, run_dirs = {}, {}, []
-    for joint, index in TRANSFER_JOINTS.items():
-        first = ACTION_ORDER.index(f"{joint}+")
-        projection = [0 if a in (first, first + 1, ACTION_ORDER.index("none")) else -1 for a in range(7)]
-        over = deep_merge(base, {"mapping": {"target_consequences": [index]},
+    for joint in TRANSFER_JOINTS:
+        takes_cases = (f"{joint}+", f"{joint}-", "none")
+        projection = [0 if name in takes_cases else -1 for name in ACTION_NAMES]
+        over = deep_merge(base, {"mapping": {"target_consequences": [STATE_NAMES.index(joint)]},
                                  "target": {"action_projection": projection}})  # fmt: skip
         algorithms = {"L3-Q": {"heuristic": {"type": "cases"}}}
-        _, _, doc, run_dir = _run(config, {**over, "baseline": "L3-Q"}, f"fig10-{joint}", workers, algorithms)
-        curves[f"L3-Q {joint}"] = np.load(Path(run_dir) / "curves.npz")["goals/L3-Q"]
+        exp, outputs, doc, run_dir = _run(config, {**over, "baseline": "L3-Q"}, f"fig10-{joint}", workers, algorithms)
+        curves[f"L3-Q {joint}"] = performance(exp, outputs.target_returns, outputs.target_steps)["L3-Q"]
         docs[joint] = doc
         run_dirs.append(run_dir)
         print(f"{joint}: mapping {doc['mapping']}", flush=True)
-    out = run_dirs[0].parent / (run_dirs[0].name.replace("fig10-hip", "fig10"))
-    out.mkdir(parents=True, exist_ok=True)
+    out = new_run_dir(f"{exp.name}-fig10")
     plots.learning_curves(curves, out / "plots" / "fig10.png", window=10, title="Fig. 10: L3-Q by transfer joint",
                           ylabel="goals per episode (10-episode mean)")  # fmt: skip
     plots.t_curves(curves, "L3-Q hip", out / "plots" / "fig11.png")
@@ -318,8 +317,6 @@ def fig7(config: str = "mountain_car", overrides: dict | None = None, workers: i
     print(format_table2(algorithm_metrics(doc)))
     return str(run_dir)
 
-
-ACTION_ORDER = ("hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none")  # l3_sim.core.humanoid
 
 COMMANDS = {
     "table1": table1,
