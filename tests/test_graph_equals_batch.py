@@ -28,6 +28,21 @@ def small_experiment():
     )
 
 
+def assert_targets_equal(client, exp, case_base, mapping) -> dict:
+    """Every target learner through the graph and in-process: the same episodes; the graph's curves."""
+    from l3_bringup import inprocess
+    from l3_bringup.graph import curves_of
+
+    out = {}
+    for label in exp.labels:
+        job = exp.target_job(label)
+        out[label] = curves_of(client.run_job(exp.name, "target", job))
+        batch_target = inprocess.run_target(job, case_base, mapping, progress=False)
+        np.testing.assert_array_equal(out[label].returns, batch_target.returns, err_msg=label)
+        np.testing.assert_array_equal(out[label].heuristic_fraction, batch_target.heuristic_fraction, err_msg=label)
+    return out
+
+
 @pytest.fixture()
 def l3_graph(graph):
     from l3_agent.node import AgentNode
@@ -72,14 +87,9 @@ def test_graph_equals_batch(l3_graph, ros_context):
         np.testing.assert_array_equal(graph_map.target_to_source, batch_map.target_to_source)
         np.testing.assert_allclose(np.reshape(graph_map.weights, (5, 3)), batch_map.weights, rtol=0, atol=1e-15)
 
-        for label in exp.labels:
-            job = exp.target_job(label)
-            graph_target = curves_of(client.run_job(exp.name, "target", job))
-            batch_target = inprocess.run_target(job, batch_cb, batch_map.target_to_source, progress=False)
-            np.testing.assert_array_equal(graph_target.returns, batch_target.returns, err_msg=label)
-            np.testing.assert_array_equal(graph_target.heuristic_fraction, batch_target.heuristic_fraction)
+        curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source)
         # the heuristic really acted in the L3 run (the comparison is not vacuous)
-        assert batch_target.heuristic_fraction.max() > 0
+        assert curves["L3-SARSA(λ)"].heuristic_fraction.max() > 0
     finally:
         client.destroy()
 
@@ -127,13 +137,7 @@ def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
         )
         np.testing.assert_array_equal(graph_map.target_to_source, batch_map.target_to_source)
 
-        for label in exp.labels:
-            job = exp.target_job(label)
-            graph_target = curves_of(client.run_job(exp.name, "target", job))
-            batch_target = inprocess.run_target(job, batch_cb, batch_map.target_to_source, progress=False)
-            np.testing.assert_array_equal(graph_target.returns, batch_target.returns, err_msg=label)
-            np.testing.assert_array_equal(graph_target.heuristic_fraction, batch_target.heuristic_fraction)
-            if label == "L3-Q":
-                assert graph_target.heuristic_fraction.max() > 0  # cases were retrieved and steered
+        curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source)
+        assert curves["L3-Q"].heuristic_fraction.max() > 0  # cases were retrieved and steered
     finally:
         client.destroy()

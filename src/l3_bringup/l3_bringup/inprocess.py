@@ -85,9 +85,10 @@ def run_mapping(
     )
     src = make_domain(source_domain, hebb.parallel, seed, **(source_options or {}))
     tgt = make_domain(target_domain, hebb.parallel, seed + 1, **(target_options or {}))
+    after_reset = settings.get("after_reset", "pre_reset")
     return learn_mapping(
-        VelocityChangeProbe(src, settings["source_consequences"], settings.get("after_reset", "pre_reset")),
-        VelocityChangeProbe(tgt, settings["target_consequences"], settings.get("after_reset", "pre_reset")),
+        VelocityChangeProbe(src, settings["source_consequences"], after_reset),
+        VelocityChangeProbe(tgt, settings["target_consequences"], after_reset),
         hebb,
         seed=seed,
     )
