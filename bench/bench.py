@@ -21,9 +21,10 @@ what a target is checked against) with the best and the worst run beside it:
   * Hebbian mapping time for 100 000 iterations (5 runs);
   * Experiment 2: the Acrobot on the batch engine (Q-learning, 30 trials, humanoid.yaml's
     source settings) beside gymnasium's Acrobot-v1 stepping alone in Python; the humanoid's
-    control steps per second with 30 robots in one world, the Q-learning learner included
-    (lockstep runner), beside the same world stepped with random actions (no learner) and its
-    bare ``stepSimulation`` (motors held, no per-robot Python), 3 runs each in turns.
+    control steps per second of Fig. 8's three learners (30 robots each, one process each, on
+    every core, learners and case retrieval included), beside one learner alone on one core,
+    the same world stepped with random actions (no learner) and its bare ``stepSimulation``
+    (motors held, no per-robot Python), 3 runs each in turns.
 """
 
 from __future__ import annotations
@@ -46,6 +47,7 @@ from l3_bringup import inprocess
 from l3_bringup.experiment import Experiment, load_experiment
 from l3_bringup.pipeline import git_commit, run_inprocess
 from l3_casebase.core import CaseBase, retrieve
+from l3_sim.core import make_domain
 
 HERE = Path(__file__).resolve().parent
 TARGETS = {
@@ -68,6 +70,13 @@ def log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def mapping_indices(exp: Experiment, table: dict[str, str]) -> np.ndarray:
+    """A run's mapping (target action name -> source action name) as source action indices."""
+    s = exp.settings
+    source_actions = make_domain(s["source"]["domain"], 1, 0).action_names
+    return np.array([source_actions.index(table[t]) for t in make_domain(s["target"]["domain"], 1, 0).action_names])
+
+
 def spread(runs: list[float], higher_is_better: bool = True) -> dict:
     """Median of ``runs`` (the headline), the best and the worst run, and every run."""
     values = [float(v) for v in runs]
@@ -87,7 +96,6 @@ def table2(episodes: int, reruns: int) -> dict:
     Then SARSA(λ) and L3-SARSA(λ) run ``reruns`` more times on the run's case bases and mapping;
     their agent-steps/s are the ``spread`` of all runs (the curves must come out identical each time).
     """
-    from l3_sim.core import make_domain
 
     exp = Experiment(load_experiment("mountain_car", {"target": {"episodes": episodes}}))
     t0 = time.perf_counter()
@@ -98,11 +106,7 @@ def table2(episodes: int, reruns: int) -> dict:
         wall, steps = outputs.timings[f"target_learning_s/{label}"], int(curves.steps.sum())
         out["learners"][label] = {"wall_s": wall, "agent_steps": steps, "steps_per_s": steps / wall,
                                   "runs_steps_per_s": [steps / wall]}  # fmt: skip
-    s = exp.settings
-    source_actions = make_domain(s["source"]["domain"], 1, 0).action_names
-    mapping = np.array(
-        [source_actions.index(outputs.mapping[t]) for t in make_domain(s["target"]["domain"], 1, 0).action_names]
-    )
+    mapping = mapping_indices(exp, outputs.mapping)
     jobs = [exp.target_job(label) for label in ("SARSA(λ)", "L3-SARSA(λ)")]
     for k in range(reruns):
         log(f"SARSA(λ) and L3-SARSA(λ) again ({k + 1}/{reruns}) ...")
@@ -130,7 +134,6 @@ def side_by_side(episodes: int, repeats: int = 3) -> dict:
     import shutil
 
     from l3_bringup.engine import execute_batch
-    from l3_sim.core import make_domain
 
     exp = Experiment(load_experiment("mountain_car"))
     job = replace(exp.target_job("SARSA(λ)"), trials=1, episodes=episodes)
@@ -298,7 +301,6 @@ def acrobot(repeats: int = 3, episodes: int = 300) -> dict:
     import gymnasium
 
     from l3_bringup.engine import execute_batch
-    from l3_sim.core import make_domain
 
     exp = Experiment(load_experiment("humanoid"))
     job = replace(exp.source_job(), episodes=episodes, build_cases=())
@@ -324,18 +326,32 @@ def acrobot(repeats: int = 3, episodes: int = 300) -> dict:
     return out
 
 
-def humanoid(repeats: int = 3, seconds: float = 4.0) -> dict:
-    """Humanoid control steps/s (robot-steps: every trial's 20 ms step) with 30 robots in one
-    world: Q-learning on the lockstep runner (learner included), the domain alone with random
-    actions, and the world's bare ``stepSimulation`` (motors held), in turns."""
-    from l3_agent.core.job import execute
-    from l3_sim.core import make_domain
+def humanoid(repeats: int = 3, seconds: float = 10.0) -> dict:
+    """Humanoid robot control steps/s (robot-steps: one robot's 20 ms step).
 
-    exp = Experiment(load_experiment("humanoid", {"target": {"episodes": 1, "domain_options": {"episode_s": seconds}}}))
-    job = exp.target_job("Q-learning")
+    Headline (``fig8``): Fig. 8's three learners (Q-learning, HAQL, L3-Q with its case
+    retrieval), 30 robots each, one episode of ``seconds``, one process each as ``l3 reproduce
+    fig8`` runs them on every core: all their robot steps over the slowest learner's time in its
+    process (process start-up excluded). Beside it, in turns: one Q-learning learner alone
+    (one process, one core), that world with random actions (no learner), and its bare
+    ``stepSimulation`` (motors held, no per-robot Python): the reference.
+    """
+    from l3_agent.core.job import execute
+
+    small = {"trials": 30, "source": {"episodes": 100}, "mapping": {"iterations": 2000, "parallel": 10},
+             "target": {"episodes": 1, "domain_options": {"episode_s": seconds}}}  # fmt: skip
+    exp = Experiment(load_experiment("humanoid", small))
+    outputs = run_inprocess(exp, progress=False)  # the case bases and mapping L3-Q retrieves from
+    mapping = mapping_indices(exp, outputs.mapping)
+    jobs = [exp.target_job(label) for label in exp.labels]
+    job = jobs[0]
     execute(replace(job, trials=2), make_domain(job.domain, 2, job.seed, **job.domain_options))  # JIT warm-up
-    runs: dict[str, list[float]] = {"learner": [], "domain": [], "physics": []}
+    runs: dict[str, list[float]] = {"fig8": [], "learner": [], "domain": [], "physics": []}
     for _ in range(repeats):
+        timings: dict[str, float] = {}
+        curves = inprocess.run_targets(jobs, outputs.case_bases, mapping, progress=False, timings=timings)
+        steps = sum(float(c.steps.sum()) for c in curves.values())
+        runs["fig8"].append(steps / max(timings[f"target_learning_s/{label}"] for label in curves))
         env = make_domain(job.domain, job.trials, job.seed, **job.domain_options)
         t0 = time.perf_counter()
         result = execute(job, env)
@@ -354,7 +370,8 @@ def humanoid(repeats: int = 3, seconds: float = 4.0) -> dict:
         env.close()
     out = {f"{k}_robot_steps_per_s": spread(v) for k, v in runs.items()}
     out["robots_per_world"] = job.trials
-    log("humanoid, 30 robots in one world, robot control steps/s: "
+    out["learners"] = list(exp.labels)
+    log("humanoid robot control steps/s: "
         + "; ".join(f"{k} {fmt_spread(out[f'{k}_robot_steps_per_s'], 1e3, 1)} k" for k in runs))  # fmt: skip
     return out
 
@@ -396,6 +413,8 @@ def write_markdown(path: Path, doc: dict, verdicts: list) -> None:
             f"{doc['ratios']['sarsa_30_trials_vs_cpp_all_cores']:.2f} | – | – | – |",
         ]
     for text, d, scale, unit in (
+        ("humanoid, one Q-learning learner alone (30 robots, one core), robot steps/s",
+         doc["humanoid"]["learner_robot_steps_per_s"], 1e3, " k"),
         ("humanoid, 30 robots in one world: the domain alone (random actions), robot steps/s",
          doc["humanoid"]["domain_robot_steps_per_s"], 1e3, " k"),
         ("humanoid: the same world's bare stepSimulation (motors held), robot steps/s",
@@ -432,7 +451,7 @@ def main(argv: list[str] | None = None) -> int:
     queries = case_queries(sizes, 500 if args.quick else 2000)
     log("Experiment 2: the Acrobot and the humanoid ...")
     acro = acrobot(2 if args.quick else 3, 100 if args.quick else 300)
-    hum = humanoid(2 if args.quick else 3, 4.0 if args.quick else 10.0)
+    hum = humanoid(2 if args.quick else 3, 4.0 if args.quick else 20.0)
     log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
     t2 = table2(episodes, 1 if args.quick else 2)
     g = {} if args.no_graph else graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
@@ -468,7 +487,7 @@ def main(argv: list[str] | None = None) -> int:
         "one_core": one_core,
         "acrobot_steps_per_s": acro["agent_steps_per_s"]["median"],
         "acrobot": acro,
-        "humanoid_control_steps_per_s": hum["learner_robot_steps_per_s"]["median"],
+        "humanoid_control_steps_per_s": hum["fig8_robot_steps_per_s"]["median"],
         "humanoid": hum,
         "ratios": {
             # like with like: the 30 trials on every core over the C++ learner on every core
@@ -495,9 +514,9 @@ def main(argv: list[str] | None = None) -> int:
         ("peak RSS MiB", t2["peak_rss_mib"], None, "peak_rss_mib", None),
         ("Hebbian mapping 100k iterations s", map_s["median"], map_s, "mapping_100k_s", (1e-3, 0, " ms")),
         (
-            "humanoid robot control steps/s, 30 robots, Q-learning incl.",
-            hum["learner_robot_steps_per_s"]["median"],
-            hum["learner_robot_steps_per_s"],
+            "humanoid robot control steps/s, Fig. 8's 3 learners x 30 robots, all cores",
+            hum["fig8_robot_steps_per_s"]["median"],
+            hum["fig8_robot_steps_per_s"],
             "humanoid_control_steps_per_s",
             (1e3, 1, " k"),
         ),

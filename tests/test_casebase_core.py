@@ -207,3 +207,26 @@ def test_errors_are_named(tmp_path):
     cb = build_case_base(name="a", construction="argmax", num_cases=5, states=states, values=values, **NAMES)
     with pytest.raises(ValueError, match="give projections"):
         retrieve(cb, np.zeros((1, 4)))
+
+
+def test_gaussian_index_cuts_only_attributes_with_a_finite_scope():
+    """Eq. 14 with tau = inf on two attributes (the humanoid's velocities): those never limit a
+    match, so the tree splits and the grid cuts only the finite ones (velocities spread 30x
+    wider than the angles must not take the cuts); answers stay the brute-force ones."""
+    rng = np.random.default_rng(5)
+    problems = np.column_stack([rng.uniform(-np.pi, np.pi, (400, 2)), rng.uniform(-30, 30, (400, 2))])
+    cb = CaseBase("h", "acrobot", ("t1", "t2", "d1", "d2"), ("l", "n", "r"), problems, np.arange(400) % 3,
+                  np.zeros(400), np.array([0.35, 0.35, np.inf, np.inf]))  # fmt: skip
+    tree = cb.tree()
+    internal = np.flatnonzero(tree.left >= 0)
+    assert len(internal) > 10
+    for k in internal:  # a median cut along attribute j leaves the children's boxes apart along j
+        left, right = tree.left[k], tree.right[k]
+        assert (tree.hi[left, :2] <= tree.lo[right, :2]).any(), f"node {k} was cut along a velocity"
+    grid = cb.grid("gaussian")
+    assert grid.cells[2:].tolist() == [1, 1] and (grid.cells[:2] > 1).all()
+    queries = np.column_stack([rng.uniform(-np.pi, np.pi, (300, 2)), rng.uniform(-40, 40, (300, 2))])
+    got = retrieve(cb, queries, similarity="gaussian", threshold=0.5)
+    expected = brute_force(cb, queries, np.array([[0, 1, 2, 3]]), "gaussian", 0.5)
+    assert got.case_index.tolist() == [i for i, _, _ in expected]
+    assert 0 < got.found.sum() < len(queries)

@@ -57,7 +57,14 @@ target:                         # Stage 3: the humanoid, Q-learning / HAQL / L3-
   # pitch cell, 0.25 rad/s per rate cell
   tile_coding: {num_tilings: 1, memory_size: 262144, num_actions: 7,
                 tile_widths: [0.0436, 0.0436, 0.0436, 0.0436, 0.25]}
-  projections: [[0, 1, 3, 4]]   # (ankle, knee, ...) read as (theta1, theta2, ...): velocities out of scope
+  # the humanoid's state read as the Acrobot's (theta1, theta2, dtheta1, dtheta2) for retrieval:
+  # theta1 <- torso pitch (both are the body's angle from the vertical), theta2 <- knee; the
+  # velocities are out of scope (tau = inf), so the last two indices only fill the shape.
+  # [[0, 1, 3, 4]] reads theta1 from the ankle instead (the pairing Stage 2 uses, Sec. 5.2): at
+  # the start ankle = torso pitch, but once the hip moves the ankle no longer shows the lean the
+  # goal is about, the case keeps asking for the same hip move, and L3-Q fell below Q-learning
+  # (README, "Experiment 2")
+  projections: [[3, 1, 4, 4]]
   action_projection: [0, 0, -1, -1, -1, -1, 0]   # transfer to the hip: hip+, hip- and none take cases
   schedule:
     xi: 1.0

@@ -2,12 +2,17 @@
 
 Learning jobs on domains with compiled physics run on the batch engine (``engine.py``), the
 trials of a job spread over ``workers`` threads (default: one per core); other domains run
-through the lockstep runner. Results do not depend on the number of workers.
+through the lockstep runner, several target jobs in parallel processes. Results do not depend
+on the number of workers.
 """
 
 from __future__ import annotations
 
+import multiprocessing
+import os
+import queue as queue_module
 import time
+import traceback
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -127,14 +132,101 @@ def run_targets(
     progress: bool = True,
     timings: dict[str, float] | None = None,
 ) -> dict[str, LearningCurves]:
-    """Each target job in turn, its trials in parallel; wall seconds per label into ``timings``."""
+    """Every target job; wall seconds per label into ``timings``.
+
+    Jobs on compiled domains run one after another, each one's trials over ``workers``
+    threads (the batch engine). Jobs on other domains (the PyBullet humanoid, whose physics
+    holds the GIL) run all at once, one spawned process each, when there are several and more
+    than one worker: the cores share them, so three learners on two cores finish together in
+    1.5 times one learner's time (a script calling this needs Python's ``if __name__ ==
+    "__main__":`` guard, as for any spawned process). Either way every job's episodes are those
+    of the job run alone.
+    """
     by_name = {cb.name: cb for cb in case_bases.values()}
+    cases = [by_name.get(job.heuristic.case_base) for job in jobs]
+    if len(jobs) > 1 and (workers or os.cpu_count() or 1) > 1 and not _compiled(jobs[0]):
+        return _run_in_processes(jobs, cases, mapping, progress, timings)
     curves = {}
-    for job in jobs:
+    for job, case_base in zip(jobs, cases, strict=True):
         t0 = time.perf_counter()
-        curves[job.label] = run_target(
-            job, by_name.get(job.heuristic.case_base), mapping, progress=progress, workers=workers
-        )
+        curves[job.label] = run_target(job, case_base, mapping, progress=progress, workers=workers)
         if timings is not None:
             timings[f"target_learning_s/{job.label}"] = time.perf_counter() - t0
     return curves
+
+
+def _compiled(job: LearningJob) -> bool:
+    """Whether ``job.domain`` runs on the batch engine (a one-trial instance is asked)."""
+    env = make_domain(job.domain, 1, job.seed, **job.domain_options)
+    try:
+        return supports(env)
+    finally:
+        getattr(env, "close", lambda: None)()
+
+
+def _target_process(index: int, job: LearningJob, case_base: CaseBase | None, mapping: np.ndarray, queue) -> None:
+    """One target job in a child process; its episodes and its result go to ``queue``."""
+
+    def report(batch: EpisodeBatch) -> None:
+        queue.put(("episodes", index, (len(batch.trials), float(batch.returns.mean()))))
+
+    try:
+        t0 = time.perf_counter()
+        curves = run_job(job, case_base, mapping, workers=1, on_episodes=report).curves
+        queue.put(("done", index, (curves, time.perf_counter() - t0)))
+    except BaseException:  # the parent raises it, with the child's traceback
+        queue.put(("error", index, traceback.format_exc()))
+
+
+def _run_in_processes(
+    jobs: list[LearningJob],
+    cases: list[CaseBase | None],
+    mapping: np.ndarray,
+    progress: bool,
+    timings: dict[str, float] | None,
+) -> dict[str, LearningCurves]:
+    """``jobs`` in one spawned process each, at once; a bar per job; a failed or vanished
+    child stops the others and raises RuntimeError naming the job."""
+    ctx = multiprocessing.get_context("spawn")
+    queue = ctx.Queue()
+    children = [
+        ctx.Process(
+            target=_target_process, args=(k, job, cases[k], mapping, queue), daemon=True, name=f"l3-target-{job.label}"
+        )
+        for k, job in enumerate(jobs)
+    ]
+    bars = [
+        EpisodeProgress(job.label or job.domain, job.trials * job.episodes, enabled=progress, position=k)
+        for k, job in enumerate(jobs)
+    ]
+    results: dict[int, LearningCurves] = {}
+    try:
+        for child in children:
+            child.start()
+        while len(results) < len(jobs):
+            try:
+                kind, k, payload = queue.get(timeout=1.0)
+            except queue_module.Empty:
+                gone = [c for i, c in enumerate(children) if i not in results and not c.is_alive()]
+                if gone:
+                    raise RuntimeError(f"target process {gone[0].name} ended (exit code {gone[0].exitcode}) "
+                                       "without a result") from None  # fmt: skip
+                continue
+            if kind == "episodes":
+                bars[k].advance(*payload)
+            elif kind == "error":
+                raise RuntimeError(f"target job {jobs[k].label!r} failed in its process:\n{payload}")
+            else:
+                results[k], seconds = payload
+                if timings is not None:
+                    timings[f"target_learning_s/{jobs[k].label}"] = seconds
+    finally:
+        for child in children:
+            if child.pid is None:  # never started
+                continue
+            if child.is_alive():
+                child.terminate()
+            child.join()
+        for bar in bars:
+            bar.close()
+    return {job.label: results[k] for k, job in enumerate(jobs)}

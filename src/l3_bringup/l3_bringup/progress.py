@@ -28,11 +28,16 @@ class EpisodeProgress:
         if len(batch.returns):
             self._bar.set_postfix(last_return=f"{float(batch.returns.mean()):.0f}", refresh=False)
 
-    def advance(self, episodes: int) -> None:
+    def advance(self, episodes: int, last_return: float | None = None) -> None:
         self._bar.update(episodes)
+        if last_return is not None:
+            self._bar.set_postfix(last_return=f"{last_return:.0f}", refresh=False)
+
+    def close(self) -> None:
+        self._bar.close()
 
     def __enter__(self) -> EpisodeProgress:
         return self
 
     def __exit__(self, *exc) -> None:
-        self._bar.close()
+        self.close()

@@ -1,9 +1,10 @@
 """A k-d tree over case problems: exact best-case search for Eqs. 8, 11 and 14 in O(log M).
 
 The tree splits the widest dimension at the median until a node holds ``LEAF_SIZE`` cases
-and keeps every node's bounding box. A query walks nearer boxes first and prunes a box when a
-lower bound of the cost of any case inside it exceeds the best cost found (costs: lower is
-better):
+and keeps every node's bounding box; widths are measured in scope radii when some are finite
+(``split_weights``: an attribute with no finite radius is never split). A query walks nearer
+boxes first and prunes a box when a lower bound of the cost of any case inside it exceeds the
+best cost found (costs: lower is better):
 
 * ``manhattan``: cost = sum_i |c_i - p_i|; box bound = sum_i gap_i (gap: distance of p to
   the box along i);
@@ -54,7 +55,7 @@ class CaseTree(NamedTuple):
 
 
 @njit(cache=True)
-def _build(points, order, lo, hi, start, end, left, right, leaf_size):
+def _build(points, weight, order, lo, hi, start, end, left, right, leaf_size):
     count = 1
     start[0], end[0] = 0, points.shape[0]
     stack = np.empty(lo.shape[0], dtype=np.int64)
@@ -78,7 +79,7 @@ def _build(points, order, lo, hi, start, end, left, right, leaf_size):
             continue
         dim = 0
         for j in range(1, d):
-            if hi[k, j] - lo[k, j] > hi[k, dim] - lo[k, dim]:
+            if (hi[k, j] - lo[k, j]) * weight[j] > (hi[k, dim] - lo[k, dim]) * weight[dim]:
                 dim = j
         if hi[k, dim] <= lo[k, dim]:
             continue  # all cases of the node coincide
@@ -97,6 +98,16 @@ def _build(points, order, lo, hi, start, end, left, right, leaf_size):
     return count
 
 
+def split_weights(scope_max: np.ndarray) -> np.ndarray:
+    """Per attribute, what one unit of its extent is worth when choosing where to cut: 1 / tau
+    where some scope radius is finite (an attribute without a finite radius never limits a
+    Gaussian match, so cutting it would prune nothing), 1 everywhere when none is."""
+    finite = np.isfinite(scope_max)
+    if not finite.any():
+        return np.ones(len(scope_max))
+    return np.where(finite, 1.0 / np.where(finite, scope_max, 1.0), 0.0)
+
+
 def build_tree(problems: np.ndarray, scopes: np.ndarray) -> CaseTree:
     """The tree of ``problems`` (M, d) with per-case scope radii ``scopes`` (M, d)."""
     problems = np.ascontiguousarray(problems, dtype=np.float64)
@@ -108,8 +119,8 @@ def build_tree(problems: np.ndarray, scopes: np.ndarray) -> CaseTree:
     lo, hi = np.empty((capacity, d)), np.empty((capacity, d))
     start, end = np.zeros(capacity, dtype=np.int64), np.zeros(capacity, dtype=np.int64)
     left, right = np.full(capacity, -1, dtype=np.int64), np.full(capacity, -1, dtype=np.int64)
-    k = _build(problems, order, lo, hi, start, end, left, right, LEAF_SIZE)
     scopes = np.ascontiguousarray(scopes, dtype=np.float64)
+    k = _build(problems, split_weights(scopes.max(axis=0)), order, lo, hi, start, end, left, right, LEAF_SIZE)
     return CaseTree(
         problems[order],
         scopes[order],
@@ -243,12 +254,13 @@ def build_grid(tree: CaseTree, metric: int) -> CaseGrid:
     if (width <= 0).any():
         return NO_GRID
     lo, width = lo - 0.05 * width, 1.1 * width
-    # cells square in the metric's units: the scope radii for gaussian (when finite), raw otherwise
-    scale = tree.scope_max if metric == METRICS["gaussian"] and np.isfinite(tree.scope_max).all() else np.ones(d)
-    units = width / scale
+    # cells square in the metric's units: for gaussian the scope radii, an attribute without a
+    # finite radius left whole (one cell); raw units otherwise
+    units = width * (split_weights(tree.scope_max) if metric == METRICS["gaussian"] else np.ones(d))
+    cut = units > 0
     target = min(GRID_CELLS_PER_CASE * m, GRID_MAX_CELLS)
-    step = (np.prod(units) / target) ** (1.0 / d)
-    cells = np.maximum(1, np.floor(units / step)).astype(np.int64)
+    step = (np.prod(units[cut]) / target) ** (1.0 / cut.sum())
+    cells = np.where(cut, np.maximum(1, np.floor(units / step)), 1).astype(np.int64)
     side = width / cells
     first = np.zeros(int(np.prod(cells)) + 1, dtype=np.int64)
     total = _grid_lists(tree, metric, lo, side, cells, first, np.zeros(0, dtype=np.int64))

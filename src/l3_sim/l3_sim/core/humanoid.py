@@ -33,8 +33,11 @@ paper leaves open, and these settings choose (``HumanoidSettings``):
   the torso's pitch in rad, its pitch rate in rad/s.
 
 Speed: ``num_trials`` robots share one DIRECT physics world (collisions between robots are
-filtered out, each robot touches only the ground), stepped at ``physics_hz`` with
-``solver_iterations`` per step; see README for the measured cost.
+filtered out, each robot touches only the ground), stepped at ``physics_hz`` (50 Hz:
+SimSpark's own 20 ms step) with the ``solver`` chosen (Bullet's MLCP Dantzig by default: at
+50 Hz it holds the motors' targets better than PyBullet's default solver with 20 sweeps at
+100 Hz, for half the cost); the per-robot calls of a step are bound to the world once and the torso pitch of
+all robots is computed in one numpy expression. See README for the measured cost.
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ import contextlib
 import os
 import sys
 from dataclasses import dataclass, replace
+from functools import partial
 
 import numpy as np
 
@@ -57,6 +61,7 @@ JOINT_LIMITS_DEG = {"hip": (-25.0, 100.0), "knee": (-130.0, 1.0), "ankle": (-45.
 ACTION_DELTAS = {"hip+": (0, 0.5), "hip-": (0, -0.5), "knee+": (1, 0.5), "knee-": (1, -0.5),
                  "ankle+": (2, 0.5), "ankle-": (2, -0.5)}  # fmt: skip
 AFTER = ("restart", "end")
+SOLVERS = ("dantzig", "sequential_impulse")
 LEGS = ("merged", "two")
 GROUND_GROUP, ROBOT_GROUP = 1, 2  # collision filter bits: robots touch the ground, not each other
 
@@ -157,8 +162,13 @@ class HumanoidSettings:
 
     control_s: float = 0.02  # SimSpark's 20 ms server cycle: one decision per cycle
     episode_s: float = 120.0  # the paper's episode length
-    physics_hz: float = 100.0  # two physics steps per control cycle
-    solver_iterations: int = 20  # with 10 the position motors sag (a 4-deg lean fell in 1 s)
+    # SimSpark's own physics step ($serverSimulationStep = 0.02 s): one physics step per cycle
+    physics_hz: float = 50.0
+    # dantzig: Bullet's MLCP solver (exact per robot) | sequential_impulse: PyBullet's default,
+    # solver_iterations Gauss-Seidel sweeps. A held 7-deg lean at 50 Hz: the ankle stays within
+    # 0.2 deg with dantzig; with sequential_impulse it swings by 5 deg and the robot falls (README)
+    solver: str = "dantzig"
+    solver_iterations: int = 20
     joint_force: float = 10.0  # position motor torque limit, N m
     joint_gain: float = 1.0  # PyBullet position gain of the motors (0.3 lets the ankle give way)
     start_lean_deg: float = 20.0  # start: lean ~ U[-20, 20] deg at the ankle
@@ -179,6 +189,8 @@ class HumanoidSettings:
                 raise ValueError(f"unknown {name} {getattr(self, name)!r}; expected one of {AFTER}")
         if self.legs not in LEGS:
             raise ValueError(f"unknown legs {self.legs!r}; expected one of {LEGS}")
+        if self.solver not in SOLVERS:
+            raise ValueError(f"unknown solver {self.solver!r}; expected one of {SOLVERS}")
         positive = ("control_s", "episode_s", "physics_hz", "joint_force", "joint_gain", "goal_pitch_deg",
                     "goal_rate", "fall_pitch_deg", "fall_height")  # fmt: skip
         for name in positive:
@@ -226,6 +238,14 @@ class Humanoid:
         self._pb = pybullet
         with _quiet_stdout():  # PyBullet's C code prints "argv[0]=" on every connect
             self._client = BulletClient(connection_mode=pybullet.GUI if s.gui else pybullet.DIRECT)
+        # the calls made per robot per step, bound to this world once (BulletClient makes a new
+        # functools.partial on every attribute access: about 2.3 us a call here)
+        cid = self._client._client
+        self._joint_states, self._base_pose, self._base_velocity, self._motor, self._step_world = (
+            partial(f, physicsClientId=cid)
+            for f in (pybullet.getJointStates, pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity,
+                      pybullet.setJointMotorControl2, pybullet.stepSimulation)
+        )  # fmt: skip
         self._spacing = 1.0  # m between robots along y (they never touch: collisions are filtered)
         self._legs = 1 if s.legs == "merged" else 2  # joints: hip, knee, ankle per leg
         self._motor_joints = list(range(3 * self._legs))
@@ -234,11 +254,9 @@ class Humanoid:
         self._low, self._high = limits[:, 0], limits[:, 1]
         self.state_low = np.array([self._low[2], self._low[1], self._low[0], -np.pi, -50.0])
         self.state_high = np.array([self._high[2], self._high[1], self._high[0], np.pi, 50.0])
-        self._deltas = np.zeros((len(ACTION_NAMES), 3))
-        for a, name in enumerate(ACTION_NAMES):
-            if name in ACTION_DELTAS:
-                joint, delta = ACTION_DELTAS[name]
-                self._deltas[a, joint] = delta * DEG
+        # per action the joint it moves (-1: none) and by how much (rad), as Python numbers
+        self._action_joint = [ACTION_DELTAS[a][0] if a in ACTION_DELTAS else -1 for a in ACTION_NAMES]
+        self._action_delta = [ACTION_DELTAS[a][1] * DEG if a in ACTION_DELTAS else 0.0 for a in ACTION_NAMES]
         self.reset(seed)
 
     # -- model -------------------------------------------------------------------------------
@@ -248,8 +266,10 @@ class Humanoid:
         c, s = self._client, self.settings
         c.resetSimulation()
         c.setGravity(0, 0, -9.81)
-        c.setPhysicsEngineParameter(fixedTimeStep=1.0 / s.physics_hz, numSolverIterations=s.solver_iterations,
-                                    deterministicOverlappingPairs=1)  # fmt: skip
+        solver = self._pb.CONSTRAINT_SOLVER_LCP_DANTZIG if s.solver == "dantzig" else self._pb.CONSTRAINT_SOLVER_LCP_SI
+        with _quiet_stdout():  # a solver change prints "switched solver"
+            c.setPhysicsEngineParameter(fixedTimeStep=1.0 / s.physics_hz, numSolverIterations=s.solver_iterations,
+                                        deterministicOverlappingPairs=1, constraintSolverType=solver)  # fmt: skip
         ground = c.createMultiBody(0, c.createCollisionShape(self._pb.GEOM_PLANE))
         c.setCollisionFilterGroupMask(ground, -1, GROUND_GROUP, GROUND_GROUP | ROBOT_GROUP)
         c.changeDynamics(ground, -1, lateralFriction=1.0)
@@ -358,24 +378,34 @@ class Humanoid:
             self._steps[i] = 0
         self._measure(trials)
 
-    def _command(self, i: int) -> None:
+    def _command(self, i: int, joints=range(3)) -> None:
+        """Send robot ``i``'s target angles of ``joints`` (indices into ``JOINTS``, each leg) to its motors."""
         s = self.settings
-        n = len(self._motor_joints)
-        self._client.setJointMotorControlArray(self._robots[i], self._motor_joints, self._pb.POSITION_CONTROL,
-                                               targetPositions=list(self._targets[i]) * self._legs,
-                                               forces=[s.joint_force * (2 // self._legs)] * n,
-                                               positionGains=[s.joint_gain] * n)  # fmt: skip
+        force = s.joint_force * (2 // self._legs)  # a merged leg's motor drives both legs
+        for leg in range(0, 3 * self._legs, 3):
+            for j in joints:
+                # positional: targetPosition, targetVelocity, force, positionGain
+                self._motor(self._robots[i], leg + j, self._pb.POSITION_CONTROL, self._targets[i, j], 0.0, force,
+                            s.joint_gain)  # fmt: skip
 
     def _measure(self, trials) -> None:
-        c = self._client
-        for i in trials:
-            body = self._robots[int(i)]
-            joints = c.getJointStates(body, [0, 1, 2])
-            pos, orn = c.getBasePositionAndOrientation(body)
-            _, ang = c.getBaseVelocity(body)
-            pitch = c.getEulerFromQuaternion(orn)[1]
-            self._state[i] = [joints[2][0], joints[1][0], joints[0][0], pitch, ang[1]]
-            self._height[i] = pos[2]
+        """Read the state (joint angles, torso pitch and pitch rate) and torso height of ``trials``.
+
+        The pitch is the y angle of PyBullet's roll-pitch-yaw (``getEulerFromQuaternion``),
+        asin(-2 (x z - w y)) of the torso quaternion, computed for all trials at once.
+        """
+        trials = np.asarray(trials, dtype=np.int64)
+        rows = []  # per trial: ankle, knee, hip, pitch rate, height, quaternion x, y, z, w
+        for i in trials.tolist():
+            body = self._robots[i]
+            hip, knee, ankle = self._joint_states(body, (0, 1, 2))
+            pos, quat = self._base_pose(body)
+            rows.append((ankle[0], knee[0], hip[0], self._base_velocity(body)[1][1], pos[2], *quat))
+        m = np.array(rows)
+        x, y, z, w = m[:, 5:].T
+        pitch = np.arcsin(np.clip(-2.0 * (x * z - w * y), -1.0, 1.0))
+        self._state[trials] = np.column_stack([m[:, :3], pitch, m[:, 3]])
+        self._height[trials] = m[:, 4]
 
     def _standing_and_balanced(self) -> tuple[np.ndarray, np.ndarray]:
         """Per trial: fallen, and at the goal (upright, slow, standing)."""
@@ -390,12 +420,13 @@ class Humanoid:
         n, s = self.num_trials, self.settings
         moving = np.flatnonzero(acts >= 0)
         for i in moving:
-            a = acts[i]
-            if ACTION_NAMES[a] != "none":
-                self._targets[i] = np.clip(self._targets[i] + self._deltas[a], self._low, self._high)
-                self._command(int(i))
+            joint = self._action_joint[acts[i]]
+            if joint >= 0:
+                self._targets[i, joint] = min(max(self._targets[i, joint] + self._action_delta[acts[i]],
+                                                  self._low[joint]), self._high[joint])  # fmt: skip
+                self._command(int(i), (joint,))
         for _ in range(s.physics_steps):
-            self._client.stepSimulation()
+            self._step_world()
         self._measure(range(n))
         fallen, goal = self._standing_and_balanced()
         rewards = np.where(goal, 1.0, -1.0)
