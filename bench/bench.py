@@ -451,9 +451,9 @@ def main(argv: list[str] | None = None) -> int:
     queries = case_queries(sizes, 500 if args.quick else 2000)
     log("Experiment 2: the Acrobot and the humanoid ...")
     acro = acrobot(2 if args.quick else 3, 100 if args.quick else 300)
-    hum = humanoid(2 if args.quick else 3, 4.0 if args.quick else 20.0)
     log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
-    t2 = table2(episodes, 1 if args.quick else 2)
+    t2 = table2(episodes, 1 if args.quick else 2)  # before the humanoid, which would raise the peak RSS
+    hum = humanoid(2 if args.quick else 3, 20.0 if args.quick else 120.0)
     g = {} if args.no_graph else graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
 
     sarsa_spread = t2["learners"]["SARSA(λ)"]["spread_steps_per_s"]
