@@ -122,7 +122,7 @@ def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
     from l3_casebase.core import build_case_base, retrieve
     from l3_casebase.node import CaseBaseNode
 
-    graph.add(CaseBaseNode, "t3", {"database": str(tmp_path / "cb.sqlite")})
+    graph.add(CaseBaseNode, "t3", {"database": str(tmp_path / "cb.sqlite"), "data_directory": str(tmp_path)})
     graph.spin()
     request, states, values = _build_request()
     info = caller.call(BuildCaseBase, "/t3/build", request).info
@@ -160,9 +160,9 @@ def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
     listed = caller.call(ListCases, "/t3/list", ListCases.Request(name="cb", offset=10, limit=5))
     assert listed.total == 50 and len(listed.cases) == 5
     assert listed.cases[0].problem.tolist() == core.problems[10].tolist()
-    path = tmp_path / "cb.json"
-    caller.call(CaseBaseFile, "/t3/export", CaseBaseFile.Request(name="cb", path=str(path)))
-    again = caller.call(CaseBaseFile, "/t3/import", CaseBaseFile.Request(name="cb2", path=str(path)))
+    caller.call(CaseBaseFile, "/t3/export", CaseBaseFile.Request(name="cb", path="exports/cb.json"))
+    assert (tmp_path / "exports" / "cb.json").is_file()
+    again = caller.call(CaseBaseFile, "/t3/import", CaseBaseFile.Request(name="cb2", path="exports/cb.json"))
     assert again.num_cases == 50
     names = [c.name for c in caller.call(DescribeCaseBase, "/t3/describe", DescribeCaseBase.Request()).case_bases]
     assert names == ["cb", "cb2"]
@@ -171,7 +171,7 @@ def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
 def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
     from l3_casebase.node import CaseBaseNode
 
-    graph.add(CaseBaseNode, "t4")
+    graph.add(CaseBaseNode, "t4", {"data_directory": str(tmp_path)})
     graph.spin()
     missing = caller.call(
         QueryCases,
@@ -200,13 +200,58 @@ def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
         check=False,
     )
     assert wrong.status.code == Status.INVALID_ARGUMENT
-    gone = caller.call(CaseBaseFile, "/t4/import", CaseBaseFile.Request(path=str(tmp_path / "none.csv")), check=False)
+    gone = caller.call(CaseBaseFile, "/t4/import", CaseBaseFile.Request(path="none.csv"), check=False)
     assert gone.status.code == Status.NOT_FOUND and "none.csv" in gone.status.message
     bad_case = InsertCases.Request(name="cb", cases=[Case(problem=[0.0], action=0)])
     r = caller.call(InsertCases, "/t4/insert", bad_case, check=False)
     assert r.status.code == Status.INVALID_ARGUMENT and "problem has 1 values" in r.status.message
     with pytest.raises(RemoteError, match="already exists"):
         caller.call(BuildCaseBase, "/t4/build", _build_request(n=10)[0])
+
+
+def test_casebase_files_stay_inside_the_data_directory(graph, caller, tmp_path):
+    """Issue 16: export writes and import reads only inside ``data_directory``; every escape
+    is refused with INVALID_ARGUMENT naming its rule, and nothing outside is written or read."""
+    from l3_casebase.node import CaseBaseNode
+
+    data, outside = tmp_path / "data", tmp_path / "outside"
+    data.mkdir()
+    outside.mkdir()
+    (data / "out").symlink_to(outside)  # a link inside the data directory leading out of it
+    graph.add(CaseBaseNode, "t5", {"data_directory": str(data)})
+    graph.spin()
+    request, _, _ = _build_request(n=10)
+    caller.call(BuildCaseBase, "/t5/build", request)
+    caller.call(CaseBaseFile, "/t5/export", CaseBaseFile.Request(name="cb", path="cb.csv"))
+    (outside / "secret.csv").write_bytes((data / "cb.csv").read_bytes())  # importable, were it reachable
+    before = sorted(p.name for p in outside.iterdir())
+    escapes = {
+        str(outside / "x.csv"): "absolute path",
+        "../outside/x.csv": "'..'",
+        "sub/../../outside/x.csv": "'..'",
+        "out/x.csv": "outside the data directory",
+        "": "empty path",
+        "a" * 300 + ".csv": "longer than 255 bytes",
+        "/".join(["d"] * 2100) + ".csv": "longer than 4096 bytes",
+    }
+    for path, rule in escapes.items():
+        r = caller.call(CaseBaseFile, "/t5/export", CaseBaseFile.Request(name="cb", path=path), check=False)
+        assert r.status.code == Status.INVALID_ARGUMENT and rule in r.status.message, (path, r.status.message)
+    reads = {
+        str(outside / "secret.csv"): "absolute path",
+        "../outside/secret.csv": "'..'",
+        "out/secret.csv": "outside the data directory",
+        "/proc/self/environ": "absolute path",
+        "/etc/passwd": "absolute path",
+        ".": "the data directory itself",
+    }
+    for path, rule in reads.items():
+        r = caller.call(CaseBaseFile, "/t5/import", CaseBaseFile.Request(name="stolen", path=path), check=False)
+        assert r.status.code == Status.INVALID_ARGUMENT and rule in r.status.message, (path, r.status.message)
+    assert sorted(p.name for p in outside.iterdir()) == before  # 0 written outside
+    names = [c.name for c in caller.call(DescribeCaseBase, "/t5/describe", DescribeCaseBase.Request()).case_bases]
+    assert names == ["cb"]  # 0 read from outside
+    assert caller.call(CaseBaseFile, "/t5/import", CaseBaseFile.Request(name="cb2", path="cb.csv")).num_cases == 10
 
 
 def test_mapper_learns_table1_through_two_sim_nodes(graph, caller):

@@ -7,13 +7,20 @@ Services (relative to the node's namespace):
     query (l3_msgs/srv/QueryCases): most similar case per problem, batched (Eqs. 8, 11, 14).
     list (l3_msgs/srv/ListCases): the cases of a case base, paged.
     describe (l3_msgs/srv/DescribeCaseBase): the stored case bases.
-    export (l3_msgs/srv/CaseBaseFile): write a case base to CSV or JSON.
-    import (l3_msgs/srv/CaseBaseFile): read a case base from CSV or JSON and store it.
+    export (l3_msgs/srv/CaseBaseFile): write a case base to CSV or JSON, at a path inside
+        ``data_directory`` (folders inside it are made as needed).
+    import (l3_msgs/srv/CaseBaseFile): read a case base from a CSV or JSON file inside
+        ``data_directory`` (a regular file of at most 256 MiB) and store it.
+    Paths are relative to ``data_directory``; absolute paths, ``..``, symbolic links leading
+    out of it, components over 255 bytes and paths over 4096 bytes are refused with
+    INVALID_ARGUMENT naming the rule (``l3_common.paths``).
 
 Topics: none.
 
 Parameters:
     database (string, ""): SQLite file holding the case bases; "" keeps them in memory.
+    data_directory (string, "data", read-only): the folder export and import read and write
+        in (relative to the node's working directory; the first export makes it).
     default_case_base (string, ""): case base used when a request names none.
     similarity (string, "manhattan"): default similarity (manhattan, euclidean, gaussian).
     threshold (double, 0.1): default retrieval threshold (distance <=, or similarity >=).
@@ -24,22 +31,33 @@ Parameters:
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from l3_casebase.conversions import case_messages, cases_from_messages, info_message
 from l3_casebase.core import SIMILARITIES, CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
 from l3_common.arrays import rows
 from l3_common.lifecycle import spin_node
+from l3_common.paths import confined
 from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.srv import BuildCaseBase, CaseBaseFile, DescribeCaseBase, InsertCases, ListCases, QueryCases
+
+MAX_IMPORT_BYTES = 256 * 1024 * 1024
 
 
 class CaseBaseNode(Node):
     def __init__(self, **kwargs):
         super().__init__("casebase", **kwargs)
         self.declare_parameter("database", "")
+        self.declare_parameter(
+            "data_directory",
+            "data",
+            ParameterDescriptor(description="folder export/import paths are confined to", read_only=True),
+        )
+        self.data_directory = Path(self.get_parameter("data_directory").value or "data")
         self.declare_parameter("default_case_base", "")
         self.declare_parameter("similarity", "manhattan")
         self.declare_parameter("threshold", 0.1)
@@ -153,13 +171,21 @@ class CaseBaseNode(Node):
         return response
 
     def _on_export(self, request: CaseBaseFile.Request, response: CaseBaseFile.Response):
+        path = confined(self.data_directory, request.path)
         cb = self.case_base(request.name)
-        export_file(cb, request.path, request.file_format, overwrite=request.overwrite)
+        export_file(cb, path, request.file_format, overwrite=request.overwrite)
         response.num_cases = len(cb)
         return response
 
     def _on_import(self, request: CaseBaseFile.Request, response: CaseBaseFile.Response):
-        cb = import_file(request.path, request.file_format, name=request.name)
+        path = confined(self.data_directory, request.path)
+        if not path.exists():
+            raise FileNotFoundError(f"no file {request.path!r} in the data directory")
+        if not path.is_file():
+            raise ValueError(f"{request.path!r} is not a regular file")
+        if path.stat().st_size > MAX_IMPORT_BYTES:
+            raise ValueError(f"{request.path!r} is larger than the import limit of {MAX_IMPORT_BYTES} bytes")
+        cb = import_file(path, request.file_format, name=request.name)
         response.num_cases = len(self._save(cb, request.overwrite))
         return response
 
