@@ -96,6 +96,21 @@ def test_sim_rejects_bad_actions_and_keeps_serving(graph, caller, actions, needl
     assert len(ok.states) == 6  # still the old domain, still serving
 
 
+@pytest.mark.parametrize(("domain", "limit"), [("mountain_car_2d", 100_000), ("humanoid", 1000)])
+def test_sim_refuses_trial_counts_over_the_limit_before_allocating(graph, caller, domain, limit):
+    """Issue 16: uint32 max trials once tried to allocate 64 GiB; now the limit is named."""
+    from l3_sim.node import SimNode
+
+    graph.add(SimNode, "t2b", {"num_trials": 3})
+    graph.spin()
+    for trials in (limit + 1, 2**32 - 1):
+        r = caller.call(ResetDomain, "/t2b/reset", ResetDomain.Request(domain=domain, num_trials=trials, seed=-1),
+                        check=False)  # fmt: skip
+        assert r.status.code == Status.INVALID_ARGUMENT and f"1..{limit}" in r.status.message, r.status.message
+    ok = caller.call(StepDomain, "/t2b/step", StepDomain.Request(actions=[0, 1, 2]))
+    assert len(ok.states) == 6
+
+
 def _build_request(name="cb", n=50, seed=0):
     rng = np.random.default_rng(seed)
     states = rng.uniform([-1.2, -0.07], [0.6, 0.07], (n, 2))
@@ -295,6 +310,20 @@ def test_mapper_reports_missing_sim_as_unavailable(graph, caller):
         check=False,
     )
     assert r.status.code == Status.UNAVAILABLE and "not available" in r.status.message
+
+
+def test_mapper_refuses_sizes_over_the_limits_before_calling_the_simulators(graph, caller):
+    """Issue 16: parallel 2**32 - 2 went through to the simulators; now it is refused at once
+    (no simulator exists here, so a call that got as far as them would answer UNAVAILABLE)."""
+    from l3_mapper.node import MapperNode
+
+    graph.add(MapperNode, "/t6b/mapper", {"source_sim": "/t6b/none", "target_sim": "/t6b/none"})
+    graph.spin()
+    for field, value, rule in (("parallel", 2**32 - 2, "1..100000"), ("iterations", 2**32 - 1, "1..100000000")):
+        request = mc_learn_request(iterations=10)
+        setattr(request, field, value)
+        r = caller.call(LearnMapping, "/t6b/mapper/learn", request, check=False, timeout_s=5.0)
+        assert r.status.code == Status.INVALID_ARGUMENT and rule in r.status.message, r.status.message
 
 
 def test_agent_rejects_bad_settings(graph, caller):

@@ -28,6 +28,8 @@ from typing import Protocol
 
 import numpy as np
 
+from l3_common.limits import MAX_MAPPING_ITERATIONS, MAX_TRIALS
+
 ACTIVATIONS = ("paper", "code")
 
 
@@ -42,8 +44,10 @@ class HebbianSettings:
     def __post_init__(self) -> None:
         if self.activation not in ACTIVATIONS:
             raise ValueError(f"unknown activation {self.activation!r}; expected one of {ACTIVATIONS}")
-        if self.iterations < 1 or self.parallel < 1:
-            raise ValueError("iterations and parallel must be >= 1")
+        if not 1 <= self.iterations <= MAX_MAPPING_ITERATIONS:
+            raise ValueError(f"iterations must lie in 1..{MAX_MAPPING_ITERATIONS}, got {self.iterations}")
+        if not 1 <= self.parallel <= MAX_TRIALS:
+            raise ValueError(f"parallel must lie in 1..{MAX_TRIALS} (the simulators' trial limit), got {self.parallel}")
         if not np.isfinite(self.learning_rate) or not np.isfinite(self.bias):
             raise ValueError("learning_rate and bias must be finite")
 

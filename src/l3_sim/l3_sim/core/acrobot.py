@@ -37,7 +37,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
-from l3_sim.core.domain import CompiledDomain, with_options
+from l3_sim.core.domain import CompiledDomain, check_num_trials, with_options
 from l3_sim.core.physics import ACROBOT
 
 INTEGRATORS = ("euler4", "rk4")
@@ -112,8 +112,7 @@ class Acrobot(CompiledDomain):
     push = TORQUES
 
     def __post_init__(self) -> None:
-        if self.num_trials < 1:
-            raise ValueError("num_trials must be >= 1")
+        check_num_trials(self.num_trials)
         s = self.settings
         self.state_low = np.array([-np.pi, -np.pi, -s.max_velocity_1, -s.max_velocity_2])
         self.state_high = -self.state_low

@@ -15,6 +15,7 @@ from typing import Protocol, TypeVar
 
 import numpy as np
 
+from l3_common.limits import MAX_TRIALS
 from l3_sim.core.physics import step_trials
 
 Settings = TypeVar("Settings")
@@ -63,6 +64,12 @@ class Domain(Protocol):
     def reset(self, seed: int | None = None) -> ResetResult: ...
 
     def step(self, actions: np.ndarray) -> StepResult: ...
+
+
+def check_num_trials(num_trials: int, limit: int = MAX_TRIALS) -> None:
+    """Raise ValueError unless 1 <= ``num_trials`` <= ``limit`` (checked before any allocation)."""
+    if not 1 <= num_trials <= limit:
+        raise ValueError(f"num_trials must lie in 1..{limit}, got {num_trials}")
 
 
 def validate_actions(actions: object, num_trials: int, num_actions: int) -> np.ndarray:

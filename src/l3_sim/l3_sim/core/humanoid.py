@@ -50,7 +50,15 @@ from functools import partial
 
 import numpy as np
 
-from l3_sim.core.domain import ResetResult, StepResult, trial_streams, validate_actions, with_options
+from l3_common.limits import MAX_ROBOTS
+from l3_sim.core.domain import (
+    ResetResult,
+    StepResult,
+    check_num_trials,
+    trial_streams,
+    validate_actions,
+    with_options,
+)
 
 DEG = np.pi / 180.0
 ACTION_NAMES = ("hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none")
@@ -229,8 +237,7 @@ class Humanoid:
         import pybullet
         from pybullet_utils.bullet_client import BulletClient
 
-        if num_trials < 1:
-            raise ValueError("num_trials must be >= 1")
+        check_num_trials(num_trials, MAX_ROBOTS)
         self.num_trials = num_trials
         self.settings = s = settings or HumanoidSettings()
         self.seed = seed

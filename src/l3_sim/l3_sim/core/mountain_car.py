@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from l3_sim.core.domain import CompiledDomain, with_options
+from l3_sim.core.domain import CompiledDomain, check_num_trials, with_options
 from l3_sim.core.physics import MOUNTAIN_CAR
 
 _WALLS = {"none": 0, "left": 1, "both": 2}
@@ -94,8 +94,7 @@ class MountainCar(CompiledDomain):
     _steps: np.ndarray = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        if self.num_trials < 1:
-            raise ValueError("num_trials must be >= 1")
+        check_num_trials(self.num_trials)
         s = self.settings
         axes = self.push.shape[1]
         self.state_low = np.tile([s.position_min, -s.velocity_max], axes).astype(np.float64)
