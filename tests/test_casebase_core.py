@@ -230,3 +230,12 @@ def test_gaussian_index_cuts_only_attributes_with_a_finite_scope():
     expected = brute_force(cb, queries, np.array([[0, 1, 2, 3]]), "gaussian", 0.5)
     assert got.case_index.tolist() == [i for i, _, _ in expected]
     assert 0 < got.found.sum() < len(queries)
+
+
+def test_zero_cases_make_or_extend_an_empty_case_base():
+    """Issue 16: inserting no cases (scopes of shape (0,)) failed on an array broadcast."""
+    empty = CaseBase("e", problems=np.empty((0, 2)), actions=[], expected_returns=[], scopes=np.empty(0), **NAMES)
+    assert len(empty) == 0 and empty.scopes.shape == (0, 2)
+    grown = empty.extended(np.empty((0, 2)), [], [], np.empty(0)).extended([[0.1, 0.0]], [2], [-3.0], [0.5, 0.01])
+    assert len(grown) == 1 and grown.scopes.tolist() == [[0.5, 0.01]]
+    assert retrieve(grown, np.array([[0.1, 0.0]]), threshold=0.1).action.tolist() == [2]

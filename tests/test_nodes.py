@@ -222,6 +222,8 @@ def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
     assert r.status.code == Status.INVALID_ARGUMENT and "problem has 1 values" in r.status.message
     with pytest.raises(RemoteError, match="already exists"):
         caller.call(BuildCaseBase, "/t4/build", _build_request(n=10)[0])
+    new = InsertCases.Request(name="new", state_names=["x", "x_dot"], action_names=["l", "n", "r"], cases=[])
+    assert caller.call(InsertCases, "/t4/insert", new).num_cases == 0  # was an INTERNAL broadcast error
 
 
 def test_casebase_files_stay_inside_the_data_directory(graph, caller, tmp_path):

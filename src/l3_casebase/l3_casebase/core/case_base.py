@@ -44,7 +44,10 @@ class CaseBase:
         if self.scopes is None:
             self.scopes = np.full(self.problems.shape, np.inf)
         else:
-            self.scopes = np.broadcast_to(np.asarray(self.scopes, dtype=np.float64), self.problems.shape).copy()
+            scopes = np.asarray(self.scopes, dtype=np.float64)
+            if scopes.size == 0 and m == 0:  # no cases, no scopes (an empty insert)
+                scopes = scopes.reshape(self.problems.shape)
+            self.scopes = np.broadcast_to(scopes, self.problems.shape).copy()
             if (self.scopes <= 0).any():
                 raise ValueError("scope radii must be positive")
 
