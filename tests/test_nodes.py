@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -301,17 +302,12 @@ def test_mapper_learns_table1_through_two_sim_nodes(graph, caller):
 def test_mapper_reports_missing_sim_as_unavailable(graph, caller):
     from l3_mapper.node import MapperNode
 
-    graph.add(MapperNode, "/t6/mapper", {"source_sim": "/t6/none", "target_sim": "/t6/none"})
+    graph.add(MapperNode, "/t6/mapper", {"source_sim": "/t6/none", "target_sim": "/t6/none", "peer_wait_s": 0.5})
     graph.spin()
-    node = graph.nodes[0]
-    node._caller.timeout_s = 1.0
-    r = caller.call(
-        LearnMapping,
-        "/t6/mapper/learn",
-        mc_learn_request(iterations=10),
-        check=False,
-    )
-    assert r.status.code == Status.UNAVAILABLE and "not available" in r.status.message
+    t0 = time.monotonic()
+    r = caller.call(LearnMapping, "/t6/mapper/learn", mc_learn_request(iterations=10), check=False, timeout_s=10.0)
+    assert r.status.code == Status.UNAVAILABLE and "/t6/none/reset is not available" in r.status.message
+    assert time.monotonic() - t0 < 5.0  # peer_wait_s, not the 30 s call timeout
 
 
 def test_mapper_refuses_sizes_over_the_limits_before_calling_the_simulators(graph, caller):

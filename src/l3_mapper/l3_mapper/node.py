@@ -26,6 +26,9 @@ Parameters:
     target_consequences (int[], [1, 3]): target state indices whose change measures an action.
     after_reset (string, "pre_reset"): what the first change after a car's reset is measured
         against: "pre_reset" (map2Dto3D.cpp: the velocity before the reset) or "start".
+    peer_wait_s (double, 5.0): how long ``learn`` waits for each simulator's services to
+        appear before answering UNAVAILABLE (a missing simulator no longer holds the node for
+        the 30 s call timeout).
     service_introspection (string, "off"): off | metadata | contents: publish each service's
         request/response events on <service>/_service_event (recorded to the bag).
 """
@@ -42,7 +45,7 @@ from l3_common.lifecycle import spin_node
 from l3_common.service import declare_service_introspection, guarded
 from l3_mapper.conversions import mapping_message
 from l3_mapper.core import HebbianSettings, VelocityChangeProbe, learn_mapping
-from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction
+from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction, ResetDomain, StepDomain
 
 
 class MapperNode(Node):
@@ -58,6 +61,7 @@ class MapperNode(Node):
         self.declare_parameter("source_consequences", [1])
         self.declare_parameter("target_consequences", [1, 3])
         self.declare_parameter("after_reset", "pre_reset")
+        self.declare_parameter("peer_wait_s", 5.0)
         self.mapping = None
         self._domains = ("", "")
         self._caller = ServiceCaller(
@@ -83,6 +87,9 @@ class MapperNode(Node):
             raise ValueError("source_domain and target_domain are required")
         settings = self._settings(request)
         p = self.get_parameter
+        for sim in (p("source_sim").value, p("target_sim").value):  # both there, or UNAVAILABLE now
+            for service, srv_type in (("reset", ResetDomain), ("step", StepDomain)):
+                self._caller.wait_for(srv_type, f"{sim.rstrip('/')}/{service}", p("peer_wait_s").value)
         seed = int(request.seed)
         source = SimClient(self._caller, p("source_sim").value, request.source_domain, settings.parallel, seed)
         target = SimClient(self._caller, p("target_sim").value, request.target_domain, settings.parallel, seed + 1)
