@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -80,3 +81,69 @@ def test_executables_discover_each_other_and_answer(ros_context, tmp_path):
     owned = {p.pid for p in graph.processes}
     locks = [line for line in Path("/proc/locks").read_text().splitlines() if any(f" {pid} " in line for pid in owned)]
     assert locks == [] and SHM.is_dir()
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"  # a zombie has ended; it waits for its (dead) parent to be reaped
+
+
+def test_no_node_outlives_a_killed_l3(tmp_path):
+    """Issue 16: after kill -9 of the process that started the graph, every node ends."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    script = (
+        "import sys, time\n"
+        "from pathlib import Path\n"
+        "from l3_bringup.graph import launch_graph\n"
+        f"g = launch_graph('orphans', Path({str(tmp_path / 'logs')!r}))\n"
+        "print(' '.join(str(p.pid) for p in g.processes), flush=True)\n"
+        "time.sleep(600)\n"
+    )
+    parent = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE, text=True)
+    pids = [int(p) for p in parent.stdout.readline().split()]
+    try:
+        assert len(pids) == 5
+        wait_until(lambda: all(_alive(p) for p in pids), 10, message="five node processes")
+        time.sleep(3.0)  # the nodes are up and spinning
+        os.kill(parent.pid, signal.SIGKILL)
+        parent.wait()
+        wait_until(lambda: not any(_alive(p) for p in pids), 20, interval_s=0.1, message="every node gone")
+    finally:  # (a failed run must not leave its orphans behind)
+        for pid in filter(_alive, pids):
+            os.kill(pid, signal.SIGKILL)
+    logs = "".join(p.read_text() for p in (tmp_path / "logs").glob("*.log"))
+    assert "Traceback" not in logs
+
+
+def test_a_burst_of_sigint_during_shutdown_ends_a_node_cleanly(tmp_path):
+    """Issue 16: signals to the whole process group (ros2 launch + Ctrl-C, timeout -s INT)
+    arrive more than once; the node must still exit 0 without a traceback."""
+    import os
+    import signal
+    import subprocess
+
+    from l3_bringup.graph import _executable
+
+    for attempt in range(3):
+        log = tmp_path / f"casebase{attempt}.log"
+        with log.open("w") as out:
+            node = subprocess.Popen(
+                [_executable("l3_casebase", "casebase_node"), "--ros-args", "-r", f"__ns:=/burst{attempt}"],
+                stdout=out,
+                stderr=subprocess.STDOUT,
+            )
+            wait_until(lambda: "case bases in" in log.read_text(), 30, message="the node started")  # noqa: B023
+            for _ in range(40):  # 40 SIGINTs 5 ms apart: some land in destroy_node / try_shutdown
+                if node.poll() is not None:
+                    break
+                os.kill(node.pid, signal.SIGINT)
+                time.sleep(0.005)
+            assert node.wait(timeout=20) == 0, log.read_text()
+        assert "Traceback" not in log.read_text() and "KeyboardInterrupt" not in log.read_text()

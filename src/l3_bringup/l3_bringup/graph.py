@@ -25,6 +25,7 @@ from l3_agent.core.job import LearningJob, job_to_dict
 from l3_agent.core.runner import LearningCurves
 from l3_casebase.core import CaseBase
 from l3_common.caller import ServiceCaller
+from l3_common.lifecycle import PARENT_PID_ENV
 from l3_common.shm import clean_stale_shm
 from l3_msgs.srv import DescribeCaseBase, ExperimentControl, LearnMapping, ListCases
 
@@ -93,7 +94,10 @@ def launch_graph(namespace: str, log_dir: Path, *, parameters: dict[str, dict] |
                 args += ["-p", f"{key}:={value}"]
             log = open(log_dir / f"{sub}.log", "w")  # noqa: SIM115 - closed by Graph.stop
             graph.logs.append(log)
-            graph.processes.append(subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True))
+            env = {**os.environ, PARENT_PID_ENV: str(os.getpid())}  # the node ends when this process dies
+            graph.processes.append(
+                subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, env=env)
+            )
     except Exception:
         graph.stop()
         raise

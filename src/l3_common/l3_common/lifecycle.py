@@ -1,6 +1,18 @@
-"""The ``main`` of every L3 node: init, spin, and an explicit Jazzy-style shutdown."""
+"""The ``main`` of every L3 node: init, spin, and an explicit Jazzy-style shutdown.
+
+Stopping is clean however it comes: the first SIGINT/SIGTERM ends the spin, and any further
+ones (``ros2 launch`` + Ctrl-C and ``timeout -s INT`` signal the whole process group, often
+more than once) are ignored while the node is destroyed, so it exits with code 0 and no
+traceback. A node started by ``l3`` (``l3_bringup.graph``) is told its parent's pid in
+``L3_PARENT_PID`` and asks Linux for a SIGTERM when that parent dies, however it dies.
+"""
 
 from __future__ import annotations
+
+import ctypes
+import os
+import signal
+import sys
 
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -24,8 +36,29 @@ def spin_until_shutdown(node) -> None:
             raise
 
 
+PARENT_PID_ENV = "L3_PARENT_PID"
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+def die_with_parent() -> None:
+    """If ``L3_PARENT_PID`` names this process's parent, have Linux send SIGTERM when it dies
+    (``prctl(PR_SET_PDEATHSIG)``); if that parent is already gone, exit now."""
+    expected = os.environ.get(PARENT_PID_ENV)
+    if not expected or not sys.platform.startswith("linux"):
+        return
+    ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() != int(expected):  # the parent died before the request took effect
+        sys.exit(0)
+
+
+def _ignore_stop_signals() -> None:
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, signal.SIG_IGN)
+
+
 def spin_node(node_class, args=None) -> None:
     """Construct ``node_class()``, spin it until Ctrl-C/shutdown, then destroy and shut down."""
+    die_with_parent()
     rclpy.init(args=args)
     node = None
     try:
@@ -34,6 +67,7 @@ def spin_node(node_class, args=None) -> None:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # (a signal during construction)
     finally:
+        _ignore_stop_signals()  # stopping already: a second Ctrl-C must not cut the teardown short
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
