@@ -239,3 +239,53 @@ def test_zero_cases_make_or_extend_an_empty_case_base():
     grown = empty.extended(np.empty((0, 2)), [], [], np.empty(0)).extended([[0.1, 0.0]], [2], [-3.0], [0.5, 0.01])
     assert len(grown) == 1 and grown.scopes.tolist() == [[0.5, 0.01]]
     assert retrieve(grown, np.array([[0.1, 0.0]]), threshold=0.1).action.tolist() == [2]
+
+
+def test_a_store_killed_during_saves_keeps_the_old_or_the_new_case_base(tmp_path):
+    """Issue 16: a real process saving ever larger case bases is killed -9 at random moments;
+    the file then holds an acknowledged case base, or the one being saved, whole."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from l3_casebase.core.store import SCHEMA_VERSION
+
+    db = tmp_path / "cb.sqlite"
+    writer = (
+        "import sys, numpy as np\n"
+        "from l3_casebase.core import CaseBase, CaseStore\n"
+        f"store = CaseStore({str(db)!r})\n"
+        "n = 0\n"
+        "while True:\n"
+        "    n += 50\n"
+        "    p = np.column_stack([np.arange(n) * 1e-3, np.full(n, float(n))])\n"
+        "    store.save(CaseBase('cb', 'mountain_car_2d', ('x', 'x_dot'), ('l', 'n', 'r'), p,\n"
+        "                        np.arange(n) % 3, -np.arange(n, dtype=float)), overwrite=True)\n"
+        "    print(n, flush=True)\n"
+    )
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        proc = subprocess.Popen([sys.executable, "-c", writer], stdout=subprocess.PIPE, text=True)
+        acknowledged = int(proc.stdout.readline())  # a first save is on disk
+        time.sleep(rng.uniform(0.05, 0.5))
+        proc.send_signal(signal.SIGKILL)
+        out, _ = proc.communicate()
+        acknowledged = max([acknowledged, *map(int, out.split())])
+        store = CaseStore(db)
+        cb = store.load("cb")
+        store.close()
+        n = len(cb)
+        assert n in (acknowledged, acknowledged + 50), (n, acknowledged)  # the last acknowledged, or the next
+        assert (cb.problems[:, 1] == n).all() and cb.actions.tolist() == (np.arange(n) % 3).tolist()
+    import sqlite3
+
+    con = sqlite3.connect(db)
+    assert con.execute("PRAGMA user_version").fetchone()[0] == SCHEMA_VERSION
+    assert con.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+    assert con.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+    con.execute(f"PRAGMA user_version = {SCHEMA_VERSION + 1}")
+    con.commit()
+    con.close()
+    with pytest.raises(RuntimeError, match=f"schema {SCHEMA_VERSION + 1}"):
+        CaseStore(db)

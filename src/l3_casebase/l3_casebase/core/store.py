@@ -1,6 +1,10 @@
 """Case-base persistence: SQLite (several named case bases in one file) and CSV/JSON files.
 
-Writes are transactions: a failed save leaves the previous case base intact.
+Writes are transactions: a failed save leaves the previous case base intact, and a process
+killed during a save (``kill -9`` included) leaves the old or the new case base, never a part
+of one. A file store runs in SQLite's write-ahead-log mode (readers never block the writer)
+with ``synchronous = FULL`` (an acknowledged save is on disk) and records its schema version
+in ``PRAGMA user_version`` (``SCHEMA_VERSION``); a file written by a newer schema is refused.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ CREATE TABLE IF NOT EXISTS cases (
 );
 """
 FILE_FORMATS = ("csv", "json")
+SCHEMA_VERSION = 1
 
 
 def _now() -> str:
@@ -58,8 +63,16 @@ class CaseStore:
         if self.path != ":memory:":
             Path(self.path).parent.mkdir(parents=True, exist_ok=True)
         self._db = sqlite3.connect(self.path, check_same_thread=False)
+        version = self._db.execute("PRAGMA user_version").fetchone()[0]
+        if version > SCHEMA_VERSION:
+            self._db.close()
+            raise RuntimeError(f"{self.path} has case-base schema {version}; this version reads up to {SCHEMA_VERSION}")
+        if self.path != ":memory:":
+            self._db.execute("PRAGMA journal_mode = WAL")
+            self._db.execute("PRAGMA synchronous = FULL")
         self._db.execute("PRAGMA foreign_keys = ON")
         self._db.executescript(_SCHEMA)
+        self._db.execute(f"PRAGMA user_version = {SCHEMA_VERSION}")  # (version 0: the same tables, unversioned)
 
     def close(self) -> None:
         self._db.close()
