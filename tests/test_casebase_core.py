@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -202,8 +203,10 @@ def test_errors_are_named(tmp_path):
     with pytest.raises(FileNotFoundError, match=r"missing\.csv"):
         import_file(tmp_path / "missing.csv")
     (tmp_path / "bad.csv").write_text("x,x_dot,action,expected_return\n0.1,zz,left,1\n")
-    with pytest.raises(ValueError, match="malformed case row"):
+    with pytest.raises(ValueError, match="line 2: could not convert string to float: 'zz'"):
         import_file(tmp_path / "bad.csv")
+    (tmp_path / "bare.csv").write_text("x,x_dot,action,expected_return\n0.1,0.0,left,1\n")  # no scope columns
+    assert import_file(tmp_path / "bare.csv").scopes.tolist() == [[np.inf, np.inf]]
     cb = build_case_base(name="a", construction="argmax", num_cases=5, states=states, values=values, **NAMES)
     with pytest.raises(ValueError, match="give projections"):
         retrieve(cb, np.zeros((1, 4)))
@@ -289,3 +292,29 @@ def test_a_store_killed_during_saves_keeps_the_old_or_the_new_case_base(tmp_path
     con.close()
     with pytest.raises(RuntimeError, match=f"schema {SCHEMA_VERSION + 1}"):
         CaseStore(db)
+
+
+def test_import_names_the_line_of_a_malformed_file(tmp_path):
+    """Issue 16: import rejects malformed files naming the line that is wrong."""
+    head = "x,x_dot,action,expected_return,scope_x,scope_x_dot\n"
+    good = "0.1,0.0,left,-3.0,inf,inf\n"
+    files = {
+        "short.csv": (head + good + "0.2,0.0,left,-3.0\n", "line 3: expected 6 fields, got 4"),
+        "nan_text.csv": (head + good + good + "0.3,fast,left,-3.0,inf,inf\n", "line 4: could not convert"),
+        "header.csv": ("x,x_dot,action,expected_return,scope_x\n" + good, "line 1: expected 4 or 6 columns"),
+        "nonfinite.csv": (head + "0.1,nan,left,-3.0,inf,inf\n", "must be finite"),
+        "broken.json": ('{"name": "j",\n "cases": [}\n', "line 2: not JSON"),
+        "fields.json": ('{"name": "j", "cases": []}', "missing or malformed 'source_domain'"),
+    }
+    for name, (text, needle) in files.items():
+        (tmp_path / name).write_text(text)
+        with pytest.raises(ValueError, match=re.escape(needle)):
+            import_file(tmp_path / name)
+    (tmp_path / "binary.csv").write_bytes(b"x,action\n\xff\xfe\x00")
+    with pytest.raises(ValueError, match="not a case-base CSV file"):
+        import_file(tmp_path / "binary.csv")
+    unknown = tmp_path / "unknown.csv"
+    unknown.write_text(head + good + "0.2,0.0,up,-1.0,inf,inf\n")
+    with pytest.raises(ValueError, match=re.escape("line 3: unknown action 'up'")):
+        import_file(unknown, action_names=("left", "neutral", "right"))
+    assert len(import_file(unknown)) == 2  # the file's own action names

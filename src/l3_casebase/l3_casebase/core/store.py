@@ -232,27 +232,49 @@ def import_file(
                 metadata=doc.get("metadata", {}),
                 created=doc.get("created", ""),
             )
-        except (KeyError, TypeError, json.JSONDecodeError) as exc:
-            raise ValueError(f"{path} is not a case-base JSON file: {exc}") from exc
-    with path.open(newline="") as fh:
-        rows = list(csv.reader(fh))
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path} line {exc.lineno}: not JSON: {exc.msg}") from exc
+        except (KeyError, TypeError, IndexError, UnicodeDecodeError, RecursionError) as exc:
+            raise ValueError(f"{path} is not a case-base JSON file: missing or malformed {exc}") from exc
+    try:
+        with path.open(newline="", encoding="utf-8") as fh:
+            rows = list(csv.reader(fh))
+    except (csv.Error, UnicodeDecodeError) as exc:
+        raise ValueError(f"{path} is not a case-base CSV file: {exc}") from exc
     if not rows or "action" not in rows[0]:
         raise ValueError(f"{path} is not a case-base CSV file (no 'action' column)")
     header = rows[0]
     a = header.index("action")
     state_names = tuple(header[:a])
-    names = tuple(action_names) or tuple(dict.fromkeys(r[a] for r in rows[1:]))
+    width = len(header)  # problem, action, expected return, and one scope per attribute or none
+    if width not in (a + 2, 2 * a + 2):
+        raise ValueError(f"{path} line 1: expected {a + 2} or {2 * a + 2} columns for {a} state variables "
+                         f"(with the scopes), got {width}")  # fmt: skip
+    names = tuple(action_names) or tuple(dict.fromkeys(r[a] for r in rows[1:] if len(r) > a))
+    problems, actions, returns, scopes = [], [], [], []
+    for line, r in enumerate(rows[1:], start=2):
+        if len(r) != width:
+            raise ValueError(f"{path} line {line}: expected {width} fields, got {len(r)}")
+        if r[a] not in names:
+            raise ValueError(f"{path} line {line}: unknown action {r[a]!r}; expected one of {list(names)}")
+        try:
+            values = [float(v) for v in (*r[:a], r[a + 1], *r[a + 2 :])]
+        except ValueError as exc:
+            raise ValueError(f"{path} line {line}: {exc}") from exc
+        problems.append(values[:a])
+        actions.append(names.index(r[a]))
+        returns.append(values[a])
+        scopes.append(values[a + 1 :] or [np.inf] * a)
     try:
-        body = rows[1:]
         return CaseBase(
             name=name or path.stem,
             source_domain=source_domain,
             state_names=state_names,
             action_names=names,
-            problems=[[float(v) for v in r[:a]] for r in body],
-            actions=[names.index(r[a]) for r in body],
-            expected_returns=[float(r[a + 1]) for r in body],
-            scopes=[[float(v) for v in r[a + 2 :]] for r in body] if body else None,
+            problems=problems,
+            actions=actions,
+            expected_returns=returns,
+            scopes=scopes if scopes else None,
         )
-    except (ValueError, IndexError) as exc:
-        raise ValueError(f"{path}: malformed case row: {exc}") from exc
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from exc
