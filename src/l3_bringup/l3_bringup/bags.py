@@ -6,6 +6,7 @@ store built from the schemas the bag itself carries. A damaged or truncated file
 ``BagDamaged`` naming the file and the byte offset *after* every message before the damage
 was yielded, so the analysis of that part still works.
 
+``repair`` copies what a crashed recording still holds into a new, complete bag.
 ``episode_curves`` rebuilds, per learner label, the (trials x episodes) curves the agent
 published on ``episode_stats``; ``l3_bringup.metrics`` turns them into the paper's metrics.
 ``write_curves`` puts curves computed in-process into a bag as the same messages, so one bag
@@ -80,21 +81,53 @@ def _register(store, schema) -> None:
     store.register({k: v for k, v in types.items() if k not in store.fielddefs})
 
 
+def _records(file: Path, topics: set[str] | None = None):
+    """(schema, channel, message) of one .mcap file in file order; BagDamaged at the damage."""
+    with file.open("rb") as fh:
+        counting = _Counting(fh)
+        try:
+            reader = make_reader(counting)
+            yield from reader.iter_messages(topics=None if topics is None else sorted(topics), log_time_order=False)
+        except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
+            raise BagDamaged(file, counting.offset, f"{type(exc).__name__}: {exc}") from exc
+
+
 def iter_messages(path: str | Path, topics: set[str] | None = None) -> Iterator[tuple[str, str, int, object]]:
     """(topic, type, log time ns, decoded message) of every message, in file order."""
     store = get_typestore(Stores.ROS2_JAZZY)
     for file in bag_files(path):
-        with file.open("rb") as fh:
-            counting = _Counting(fh)
+        for schema, channel, message in _records(file, topics):
+            _register(store, schema)
+            yield channel.topic, schema.name, message.log_time, store.deserialize_cdr(message.data, schema.name)
+
+
+@dataclass
+class Repair:
+    counts: dict[str, int]  # messages kept per topic
+    damage: list[str]  # one line per damaged file: where the readable part ends
+
+
+def repair(path: str | Path, out: str | Path) -> Repair:
+    """Copy every readable message of the bag at ``path`` (cut short by a crash: no
+    ``metadata.yaml``, no MCAP summary, a torn last chunk) into a new, complete bag at ``out``
+    (``metadata.yaml``, indexed MCAP) that rosbags, ``ros2 bag`` and the mcap tools open.
+    The messages are copied as they are (CDR bytes); what lay after the damage is lost."""
+    from l3_bringup.recorder import BagWriter, l3_typestore
+
+    store = l3_typestore()
+    bag = BagWriter(out, {"repaired_from": str(Path(path).resolve())}, store)
+    damage = []
+    try:
+        for file in bag_files(path):
             try:
-                reader = make_reader(counting)
-                for schema, channel, message in reader.iter_messages(
-                    topics=None if topics is None else sorted(topics), log_time_order=False
-                ):
-                    _register(store, schema)
-                    yield channel.topic, schema.name, message.log_time, store.deserialize_cdr(message.data, schema.name)
-            except (McapError, EOFError, ValueError, KeyError, OSError) as exc:
-                raise BagDamaged(file, counting.offset, f"{type(exc).__name__}: {exc}") from exc
+                for schema, channel, message in _records(file):
+                    _register(store, schema)  # (types this build does not know come from the bag)
+                    bag.write(channel.topic, schema.name, message.log_time, message.data)
+            except BagDamaged as exc:
+                damage.append(str(exc))
+    finally:
+        bag.close()
+    return Repair(dict(bag.counts), damage)
 
 
 @dataclass

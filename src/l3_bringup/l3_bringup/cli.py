@@ -181,6 +181,19 @@ def cmd_run(args) -> int:
     return 0
 
 
+def cmd_bag(args) -> int:
+    from l3_bringup.bags import repair
+
+    out = args.out or args.bag.with_name(args.bag.name + "-repaired")
+    result = repair(args.bag, out)
+    for line in result.damage:
+        print(f"damaged: {line}")
+    print(f"kept {sum(result.counts.values())} messages on {len(result.counts)} topics: "
+          + ", ".join(f"{t} {n}" for t, n in sorted(result.counts.items())))  # fmt: skip
+    print(out)
+    return 0
+
+
 def cmd_analyze(args) -> int:
     from l3_bringup.analysis import analyze
 
@@ -357,6 +370,11 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--baseline", help="no-transfer learner (default: the bag's settings)")
     q.add_argument("--config", help="experiment settings (default: those stored in the bag)")
     q.set_defaults(func=cmd_analyze)
+    q = sub.add_parser("bag", help="bag tools: repair a bag cut short by a crash")
+    q.add_argument("action", choices=["repair"])
+    q.add_argument("bag", type=__import__("pathlib").Path, help="the damaged bag folder or .mcap file")
+    q.add_argument("--out", type=__import__("pathlib").Path, help="the repaired bag (default: <bag>-repaired)")
+    q.set_defaults(func=cmd_bag)
     q = sub.add_parser("replay", help="re-publish a bag's topics in time order")
     q.add_argument("bags", nargs="+", type=__import__("pathlib").Path)
     q.add_argument("--rate", type=float, default=1.0, help="speed factor (2 = twice as fast)")

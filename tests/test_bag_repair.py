@@ -1,0 +1,57 @@
+"""``l3 bag repair``: a bag cut short by a crash becomes a complete bag again (issue 16)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from rosbags.highlevel import AnyReader
+
+from l3_agent.core.runner import LearningCurves
+from l3_bringup.bags import episode_curves, repair
+from l3_bringup.cli import main
+from l3_bringup.recorder import BagWriter
+
+
+def crashed_bag(tmp_path, keep: float):
+    """A bag of 30 trials x 2000 episodes of episode_stats, then cut as a kill -9 leaves it:
+    no metadata.yaml, the MCAP file ending ``keep`` of the way through."""
+    rng = np.random.default_rng(3)
+    n, e = 30, 2000
+    curves = LearningCurves(rng.normal(-300, 50, (n, e)), rng.integers(100, 900, (n, e)), np.ones((n, e)),
+                            rng.uniform(size=(n, e)))  # fmt: skip
+    bag = BagWriter(tmp_path / "bag", {"note": "before the crash"})
+    from l3_bringup.bags import write_curves
+
+    write_curves(bag, "/l3/agent/episode_stats", "demo", "SARSA(λ)", curves, 10**18)
+    bag.close()
+    (tmp_path / "bag" / "metadata.yaml").unlink()
+    mcap = next((tmp_path / "bag").glob("*.mcap"))
+    data = mcap.read_bytes()
+    mcap.write_bytes(data[: int(len(data) * keep)])
+    return curves
+
+
+def test_a_truncated_bag_is_repaired_into_a_complete_one(tmp_path):
+    curves = crashed_bag(tmp_path, keep=0.6)
+    with pytest.raises(Exception):  # noqa: B017 - rosbags' own error types: the bag has no metadata.yaml
+        AnyReader([tmp_path / "bag"]).open()
+    result = repair(tmp_path / "bag", tmp_path / "fixed")
+    kept = result.counts["/l3/agent/episode_stats"]
+    assert 0 < kept < 2000 and len(result.damage) == 1 and "truncated" in result.damage[0]
+    with AnyReader([tmp_path / "fixed"]) as reader:  # the standard reader: metadata.yaml and the index
+        assert reader.message_count == kept
+        stamps = [t for _, t, _ in reader.messages()]
+    assert stamps == [10**18 + k for k in range(kept)]
+    again = episode_curves([tmp_path / "fixed"])
+    assert again.damage == []
+    np.testing.assert_array_equal(again.curves["SARSA(λ)"].returns, curves.returns[:, :kept])
+
+
+def test_the_cli_repairs_next_to_the_bag_and_says_what_it_kept(tmp_path, capsys):
+    crashed_bag(tmp_path, keep=0.8)
+    assert main(["bag", "repair", str(tmp_path / "bag")]) == 0
+    out = capsys.readouterr().out
+    assert "damaged:" in out and "/l3/agent/episode_stats" in out and out.strip().endswith("bag-repaired")
+    assert (tmp_path / "bag-repaired" / "metadata.yaml").is_file()
+    with pytest.raises(FileExistsError):  # a repair never overwrites
+        main(["bag", "repair", str(tmp_path / "bag")])
