@@ -147,3 +147,37 @@ def test_a_burst_of_sigint_during_shutdown_ends_a_node_cleanly(tmp_path):
                 time.sleep(0.005)
             assert node.wait(timeout=20) == 0, log.read_text()
         assert "Traceback" not in log.read_text() and "KeyboardInterrupt" not in log.read_text()
+
+
+def test_sigterm_to_a_demo_closes_its_bags_and_says_so(tmp_path):
+    """Issue 16: a stop signal to ``l3 demo`` mid-run (a job scheduler's SIGTERM) ends it with
+    128 + 15, a one-line message and no traceback; both bags are complete, no node is left."""
+    import signal
+    import subprocess
+    import sys
+
+    from rosbags.highlevel import AnyReader
+
+    runs = tmp_path / "runs"
+    demo = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from l3_bringup.cli import main; sys.exit(main(sys.argv[1:]))",
+         "demo", "--runs-dir", str(runs)],
+        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+    )  # fmt: skip
+    try:
+        wait_until(lambda: any(runs.glob("*/logs/agent.log")), 60, interval_s=0.2, message="the graph launched")
+        time.sleep(10.0)  # mid-run: the source stage is learning through the graph
+        demo.send_signal(signal.SIGTERM)
+        _, err = demo.communicate(timeout=60)
+    finally:
+        if demo.poll() is None:
+            demo.kill()
+    assert demo.returncode == 128 + signal.SIGTERM, err
+    assert "stopped by SIGTERM" in err and "Traceback" not in err, err
+    run = next(runs.iterdir())
+    for bag in ("bag", "bag_services"):
+        assert (run / bag / "metadata.yaml").is_file()
+    with AnyReader([run / "bag"]) as reader:
+        assert reader.message_count > 0
+    logs = "".join(p.read_text() for p in (run / "logs").glob("*.log"))
+    assert "Traceback" not in logs

@@ -118,12 +118,14 @@ class AgentNode(Node):
                 self._state = "cancelled" if self._cancel.is_set() else "done"
                 self._result = result
         except Exception as exc:
-            self.get_logger().error(f"job {self._label} failed: {exc}")
             with self._lock:
                 self._state, self._message = "failed", str(exc)
+            if self.context.ok():
+                self.get_logger().error(f"job {self._label} failed: {exc}")
         finally:
-            caller.destroy()
-            self._publish_status(force=True)
+            if self.context.ok():  # (a stop signal shut the context down under the job: nothing to tell)
+                caller.destroy()
+                self._publish_status(force=True)
 
     def _execute(self, caller: ServiceCaller, stage: str, job: LearningJob) -> dict:
         sim = self.get_parameter("source_sim" if stage == "source" else "target_sim").value

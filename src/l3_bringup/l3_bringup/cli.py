@@ -21,6 +21,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 
 import yaml
@@ -407,15 +408,33 @@ def _with_config(args):
     return args
 
 
+STOPPED = "l3: stopped by {}; the run folder keeps what was recorded (its bags are closed)"
+
+
 def main(argv: list[str] | None = None) -> int:
     args = parser().parse_args(argv)
+    signals: list[int] = []
+
+    def on_stop(signum, frame) -> None:  # rclpy's handler, installed later, calls this one after its own
+        signals.append(signum)
+        raise KeyboardInterrupt
+
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, on_stop)
     try:
         return int(args.func(args) or 0)
     except (FileNotFoundError, ValueError, KeyError) as exc:
-        print(f"l3: error: {exc}", file=sys.stderr)
-        return 2
+        if not signals:
+            print(f"l3: error: {exc}", file=sys.stderr)
+            return 2
     except KeyboardInterrupt:
-        return 130
+        pass
+    except Exception:
+        if not signals:  # a signal shuts rclpy's context down under a running call: that error is the stop
+            raise
+    name = signal.Signals(signals[0]).name if signals else "SIGINT"
+    print(STOPPED.format(name), file=sys.stderr)
+    return 128 + (signals[0] if signals else signal.SIGINT)
 
 
 if __name__ == "__main__":

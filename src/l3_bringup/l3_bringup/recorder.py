@@ -142,6 +142,8 @@ def start_recorder(
     from rclpy.node import Node
     from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+    from l3_common.lifecycle import spin_until_shutdown
+
     qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
     prefix = "/" + namespace.strip("/") + "/"
     node = Node("l3_recorder", context=context, use_global_arguments=False)
@@ -163,7 +165,8 @@ def start_recorder(
     node.create_timer(period_s, discover)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    thread = threading.Thread(target=executor.spin, daemon=True)
+    # (a SIGINT/SIGTERM shuts the context down under the spin: the recorder stops, quietly)
+    thread = threading.Thread(target=spin_until_shutdown, args=(node, executor), daemon=True)
     thread.start()
 
     def stop() -> None:

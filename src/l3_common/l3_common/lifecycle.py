@@ -19,8 +19,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
-def spin_until_shutdown(node) -> None:
-    """``rclpy.spin(node)`` until Ctrl-C, SIGINT/SIGTERM or a shutdown from elsewhere.
+def spin_until_shutdown(node, executor=None) -> None:
+    """``rclpy.spin(node)`` (or ``executor.spin()``, ``node`` in it) until Ctrl-C, SIGINT/SIGTERM
+    or a shutdown from elsewhere.
 
     rclpy's signal handler shuts the context down at any moment; when that lands while the
     executor builds its next wait set, rclpy 7.1 raises ``RCLError`` ("the given context is not
@@ -28,7 +29,10 @@ def spin_until_shutdown(node) -> None:
     shutdown too; with the context still up it is a real error and propagates.
     """
     try:
-        rclpy.spin(node)
+        if executor is None:
+            rclpy.spin(node)
+        else:
+            executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
