@@ -252,9 +252,6 @@ def test_casebase_files_stay_inside_the_data_directory(graph, caller, tmp_path):
         "a" * 300 + ".csv": "longer than 255 bytes",
         "/".join(["d"] * 2100) + ".csv": "longer than 4096 bytes",
     }
-    for path, rule in escapes.items():
-        r = caller.call(CaseBaseFile, "/t5/export", CaseBaseFile.Request(name="cb", path=path), check=False)
-        assert r.status.code == Status.INVALID_ARGUMENT and rule in r.status.message, (path, r.status.message)
     reads = {
         str(outside / "secret.csv"): "absolute path",
         "../outside/secret.csv": "'..'",
@@ -263,9 +260,10 @@ def test_casebase_files_stay_inside_the_data_directory(graph, caller, tmp_path):
         "/etc/passwd": "absolute path",
         ".": "the data directory itself",
     }
-    for path, rule in reads.items():
-        r = caller.call(CaseBaseFile, "/t5/import", CaseBaseFile.Request(name="stolen", path=path), check=False)
-        assert r.status.code == Status.INVALID_ARGUMENT and rule in r.status.message, (path, r.status.message)
+    for service, name, refusals in (("export", "cb", escapes), ("import", "stolen", reads)):
+        for path, rule in refusals.items():
+            r = caller.call(CaseBaseFile, f"/t5/{service}", CaseBaseFile.Request(name=name, path=path), check=False)
+            assert r.status.code == Status.INVALID_ARGUMENT and rule in r.status.message, (service, path, r.status)
     assert sorted(p.name for p in outside.iterdir()) == before  # 0 written outside
     names = [c.name for c in caller.call(DescribeCaseBase, "/t5/describe", DescribeCaseBase.Request()).case_bases]
     assert names == ["cb"]  # 0 read from outside
