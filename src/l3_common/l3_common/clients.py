@@ -51,6 +51,12 @@ class SimClient:
         self.options = options or {}
         self._configured = False
 
+    def wait(self, timeout_s: float) -> None:
+        """Wait up to ``timeout_s`` for the simulator's ``reset`` and ``step`` services; raise
+        ``PeerUnavailable`` naming the one that did not appear."""
+        self.caller.wait_for(ResetDomain, self.prefix + "reset", timeout_s)
+        self.caller.wait_for(StepDomain, self.prefix + "step", timeout_s)
+
     def reset(self, seed: int | None = None) -> _Reset:
         request = ResetDomain.Request(
             domain=self.name,

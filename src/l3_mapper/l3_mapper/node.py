@@ -45,7 +45,7 @@ from l3_common.lifecycle import spin_node
 from l3_common.service import declare_service_introspection, guarded
 from l3_mapper.conversions import mapping_message
 from l3_mapper.core import HebbianSettings, VelocityChangeProbe, learn_mapping
-from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction, ResetDomain, StepDomain
+from l3_msgs.srv import GetMappingTable, LearnMapping, MapAction
 
 
 class MapperNode(Node):
@@ -87,12 +87,11 @@ class MapperNode(Node):
             raise ValueError("source_domain and target_domain are required")
         settings = self._settings(request)
         p = self.get_parameter
-        for sim in (p("source_sim").value, p("target_sim").value):  # both there, or UNAVAILABLE now
-            for service, srv_type in (("reset", ResetDomain), ("step", StepDomain)):
-                self._caller.wait_for(srv_type, f"{sim.rstrip('/')}/{service}", p("peer_wait_s").value)
         seed = int(request.seed)
         source = SimClient(self._caller, p("source_sim").value, request.source_domain, settings.parallel, seed)
         target = SimClient(self._caller, p("target_sim").value, request.target_domain, settings.parallel, seed + 1)
+        for sim in (source, target):  # both there, or UNAVAILABLE now
+            sim.wait(p("peer_wait_s").value)
         after_reset = p("after_reset").value
         mapping = learn_mapping(
             VelocityChangeProbe(source, list(p("source_consequences").value), after_reset),
