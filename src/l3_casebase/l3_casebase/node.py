@@ -45,8 +45,6 @@ from l3_common.paths import confined
 from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.srv import BuildCaseBase, CaseBaseFile, DescribeCaseBase, InsertCases, ListCases, QueryCases
 
-MAX_IMPORT_BYTES = 256 * 1024 * 1024
-
 
 class CaseBaseNode(Node):
     def __init__(self, **kwargs):
@@ -178,14 +176,7 @@ class CaseBaseNode(Node):
         return response
 
     def _on_import(self, request: CaseBaseFile.Request, response: CaseBaseFile.Response):
-        path = confined(self.data_directory, request.path)
-        if not path.exists():
-            raise FileNotFoundError(f"no file {request.path!r} in the data directory")
-        if not path.is_file():
-            raise ValueError(f"{request.path!r} is not a regular file")
-        if path.stat().st_size > MAX_IMPORT_BYTES:
-            raise ValueError(f"{request.path!r} is larger than the import limit of {MAX_IMPORT_BYTES} bytes")
-        cb = import_file(path, request.file_format, name=request.name)
+        cb = import_file(confined(self.data_directory, request.path), request.file_format, name=request.name)
         response.num_cases = len(self._save(cb, request.overwrite))
         return response
 

@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from l3_casebase.core.case_base import CaseBase
+from l3_common.limits import MAX_IMPORT_BYTES
 
 _SCHEMA = """
 CREATE TABLE IF NOT EXISTS case_bases (
@@ -210,10 +211,15 @@ def import_file(
     action_names: tuple[str, ...] = (),
 ) -> CaseBase:
     """Read a case base written by ``export_file`` (CSV needs ``action_names`` only if the
-    file names actions the caller wants in a given order)."""
+    file names actions the caller wants in a given order): a regular file of at most
+    ``MAX_IMPORT_BYTES``."""
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise FileNotFoundError(f"case file {path} does not exist")
+    if not path.is_file():
+        raise ValueError(f"{path} is not a regular file")
+    if path.stat().st_size > MAX_IMPORT_BYTES:
+        raise ValueError(f"{path} is larger than the import limit of {MAX_IMPORT_BYTES} bytes")
     fmt = _format(path, file_format)
     if fmt == "json":
         try:
