@@ -36,8 +36,9 @@ Speed: ``num_trials`` robots share one DIRECT physics world (collisions between 
 filtered out, each robot touches only the ground), stepped at ``physics_hz`` (50 Hz:
 SimSpark's own 20 ms step) with the ``solver`` chosen (Bullet's MLCP Dantzig by default: at
 50 Hz it holds the motors' targets better than PyBullet's default solver with 20 sweeps at
-100 Hz, for half the cost); the per-robot calls of a step are bound to the world once and the torso pitch of
-all robots is computed in one numpy expression. See README for the measured cost.
+100 Hz, for half the cost); the per-robot calls of a step are bound to the world once and
+the torso pitch of all robots is computed in one numpy expression. See README for the
+measured cost.
 """
 
 from __future__ import annotations
