@@ -12,9 +12,12 @@ setup(
         ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
         (f"share/{PACKAGE}", ["package.xml"]),
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/config/params", glob("config/params/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
     install_requires=["setuptools"],
+    # colcon test: pytest runs in this package's folder, whose test/ is the workspace suite (tests/)
+    extras_require={"test": ["pytest", "hypothesis", "gymnasium"]},
     zip_safe=True,
     description="L3 transfer learning on ROS 2 (see package.xml)",
     license="Apache-2.0",

@@ -16,7 +16,7 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <exec_depend>python3-pybullet</exec_depend>
+  <exec_depend>python3-pybullet-pip</exec_depend>
 
   <export>
     <build_type>ament_python</build_type>
