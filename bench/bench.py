@@ -246,7 +246,7 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
             exp = Experiment(load_experiment("mountain_car"))
             job = exp.target_job("SARSA(λ)")
             warm = replace(job, episodes=1, domain_options={**job.domain_options, "max_steps": 20})
-            client.run_job("bench-warmup", "target", warm, poll_s=0.05)  # the agent's JIT cache loads, peers connect
+            client.run_job("bench-warmup", "target", warm)  # the agent's JIT cache loads, peers connect
             job = replace(job, episodes=ticks_episodes, domain_options={**job.domain_options, "max_steps": max_steps})
             floors = [floor()]
             for k in range(rounds):

@@ -72,11 +72,16 @@ class NodeSpinner:
         self._thread.join(timeout=5.0)
 
 
-def mc_learn_request(**fields):
-    """A LearnMapping request 2D -> 3D mountain car; NaN fields take the mapper's parameters."""
-    import math
+def mc_learn_goal(seed: int = 0, **overrides):
+    """A LearnMapping goal 2D -> 3D mountain car; ``overrides`` go to its overrides_yaml (the
+    settings left out take the mapper's parameters)."""
+    import yaml
 
-    from l3_msgs.srv import LearnMapping
+    from l3_msgs.action import LearnMapping
 
-    base = dict(source_domain="mountain_car_2d", target_domain="mountain_car_3d", learning_rate=math.nan, bias=math.nan)
-    return LearnMapping.Request(**{**base, **fields})
+    return LearnMapping.Goal(
+        source_domain="mountain_car_2d",
+        target_domain="mountain_car_3d",
+        seed=seed,
+        overrides_yaml=yaml.safe_dump(overrides) if overrides else "",
+    )

@@ -76,8 +76,10 @@ def test_bag_decodes_with_both_readers_and_counts_match_what_was_published(demo_
                 2,
                 1000,
             )  # contents: the request (agent's 2 trials, mapper's 1000 cars)
-    assert events[f"{ns}/target/step/_service_event"] == 2 * counts[f"{ns}/target/action"]
-    assert events[f"{ns}/agent/control/_service_event"] > 0
+    # (the action topic is best-effort, issue 15: the recorder may miss some, never invent any)
+    steps = events[f"{ns}/target/step/_service_event"] // 2
+    assert 0.95 * steps <= counts[f"{ns}/target/action"] <= steps
+    assert events[f"{ns}/casebase/query/_service_event"] > 0  # L3-SARSA(λ)'s retrievals through the graph
     with next((demo_run / "bag_services").glob("*.mcap")).open("rb") as fh:
         schemas = {s.name for s in make_reader(fh).get_summary().schemas.values()}
     assert "l3_msgs/srv/StepDomain_Event" in schemas

@@ -101,7 +101,7 @@ def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
     from l3_agent.node import AgentNode
     from l3_bringup import inprocess
     from l3_bringup.experiment import Experiment, load_experiment
-    from l3_bringup.graph import GraphClient, curves_of, mapper_parameters
+    from l3_bringup.graph import GraphClient, curves_of, node_parameters
     from l3_casebase.node import CaseBaseNode
     from l3_mapper.node import MapperNode
     from l3_sim.node import SimNode
@@ -116,7 +116,7 @@ def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
     for ns in ("/h/source", "/h/target"):
         graph.add(SimNode, ns)
     graph.add(CaseBaseNode, "/h/casebase")
-    graph.add(MapperNode, "/h/mapper", mapper_parameters(s["mapping"]))
+    graph.add(MapperNode, "/h/mapper", node_parameters(s)["mapper"])
     graph.add(AgentNode, "/h/agent")
     graph.spin()
     client = GraphClient("h", context=ros_context)

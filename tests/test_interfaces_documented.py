@@ -1,4 +1,4 @@
-"""Every node advertises exactly the topics, services and parameters its docstring lists."""
+"""Every node advertises exactly the actions, topics, services and parameters its docstring lists."""
 
 from __future__ import annotations
 
@@ -24,8 +24,10 @@ ENTRY = re.compile(r"^    (\w+) \(([^)]+)\)")
 
 
 def documented(doc: str) -> dict[str, dict[str, str]]:
-    """Section name -> {entry name: type} from 'Services:', 'Topics ...:', 'Parameters:' blocks."""
-    sections: dict[str, dict[str, str]] = {"Services": {}, "Topics": {}, "Joint topics": {}, "Parameters": {}}
+    """Section name -> {entry name: type} from 'Actions', 'Services', 'Topics', 'Parameters' blocks."""
+    sections: dict[str, dict[str, str]] = {
+        "Actions": {}, "Services": {}, "Topics": {}, "Joint topics": {}, "Parameters": {}
+    }  # fmt: skip
     current = None
     for line in doc.splitlines():
         head = next((s for s in sections if line.startswith(s)), None)
@@ -57,6 +59,8 @@ CASES.append((CASES[0][0], {"domain": "humanoid"}))  # the sim node with a domai
 def test_node_interfaces_match_docstring(graph, cls, parameters):
     import sys
 
+    from rclpy.action import get_action_names_and_types
+
     doc = sys.modules[cls.__module__].__doc__
     want = documented(doc)
     if parameters.get("domain") == "humanoid":
@@ -64,20 +68,25 @@ def test_node_interfaces_match_docstring(graph, cls, parameters):
     node = graph.add(cls, "/doc", parameters)
     name, ns = node.get_name(), node.get_namespace()
 
-    def services():
+    def services():  # (an action's own services, <action>/_action/..., belong to the action)
         found = node.get_service_names_and_types_by_node(name, ns)
-        return {n.rsplit("/", 1)[1]: t[0] for n, t in found if n.rsplit("/", 1)[1] not in BUILTIN_SERVICES}
+        return {n.rsplit("/", 1)[1]: t[0] for n, t in found
+                if n.rsplit("/", 1)[1] not in BUILTIN_SERVICES and "/_action/" not in n}  # fmt: skip
 
     got_services = wait_until(
-        lambda: services() if len(services()) >= len(want["Services"]) else None, 10, message=f"{cls.__name__} services"
-    )
+        lambda: [services()] if len(services()) >= len(want["Services"]) else None,
+        10,
+        message=f"{cls.__name__} services",
+    )[0]
     assert got_services == want["Services"]
     publishers = {
         n.rsplit("/", 1)[1]: t[0]
         for n, t in node.get_publisher_names_and_types_by_node(name, ns)
-        if n not in ("/rosout", "/parameter_events")
+        if n not in ("/rosout", "/parameter_events") and "/_action/" not in n
     }
     assert publishers == want["Topics"]
+    actions = {n.rsplit("/", 1)[1]: t[0] for n, t in get_action_names_and_types(node) if n.startswith(ns + "/")}
+    assert actions == want["Actions"]
     params = {p for p in node._parameters if p not in ("use_sim_time", "start_type_description_service")}
     assert params == set(want["Parameters"])
     kinds = {"string": str, "int": int, "double": float, "bool": bool, "int[]": list}

@@ -12,18 +12,17 @@ pytestmark = pytest.mark.ros
 
 rclpy = pytest.importorskip("rclpy")
 
-from ros_harness import mc_learn_request  # noqa: E402
+from ros_harness import mc_learn_goal  # noqa: E402
 
 from l3_common.service import RemoteError  # noqa: E402
+from l3_msgs.action import LearnMapping, RunJob  # noqa: E402
 from l3_msgs.msg import Case, Status  # noqa: E402
 from l3_msgs.srv import (  # noqa: E402
     BuildCaseBase,
     CaseBaseFile,
     DescribeCaseBase,
-    ExperimentControl,
     GetMappingTable,
     InsertCases,
-    LearnMapping,
     ListCases,
     MapAction,
     QueryCases,
@@ -38,7 +37,7 @@ def test_sim_reset_and_step_match_the_core(graph, caller):
 
     graph.add(SimNode, "t1", {"domain": "mountain_car_3d", "num_trials": 3, "seed": 5})
     graph.spin()
-    reset = caller.call(ResetDomain, "/t1/reset", ResetDomain.Request(seed=-1))
+    reset = caller.call(ResetDomain, "/t1/reset", ResetDomain.Request())
     assert list(reset.state_names) == ["x", "x_dot", "y", "y_dot"]
     assert list(reset.action_names) == ["neutral", "west", "east", "south", "north"]
     core = make_domain("mountain_car_3d", 3, 5)
@@ -53,6 +52,7 @@ def test_sim_reset_and_step_match_the_core(graph, caller):
 def test_sim_serves_the_humanoid_and_publishes_its_joints_and_torso_poses(graph, caller, ros_context):
     pytest.importorskip("pybullet")
     from geometry_msgs.msg import PoseArray
+    from rclpy.qos import qos_profile_sensor_data
     from ros_harness import wait_until
     from sensor_msgs.msg import JointState
 
@@ -62,12 +62,13 @@ def test_sim_serves_the_humanoid_and_publishes_its_joints_and_torso_poses(graph,
     graph.add(SimNode, "hum", {"domain": "humanoid", "num_trials": 2, "seed": 4})
     listener = rclpy.create_node("viewer", context=ros_context)
     joints, poses = [], []
-    listener.create_subscription(JointState, "/hum/joint_states", joints.append, 10)
-    listener.create_subscription(PoseArray, "/hum/torso_poses", poses.append, 10)
+    # (a viewer of observer topics subscribes best-effort, the QoS they are offered with)
+    listener.create_subscription(JointState, "/hum/joint_states", joints.append, qos_profile_sensor_data)
+    listener.create_subscription(PoseArray, "/hum/torso_poses", poses.append, qos_profile_sensor_data)
     graph.nodes.append(listener)
     graph.spin()
     wait_until(lambda: graph.nodes[0].joint_pub.get_subscription_count() > 0, message="viewer discovered")
-    reset = caller.call(ResetDomain, "/hum/reset", ResetDomain.Request(seed=-1))
+    reset = caller.call(ResetDomain, "/hum/reset", ResetDomain.Request())
     assert list(reset.action_names) == ["hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none"]
     core = make_domain("humanoid", 2, 4)
     np.testing.assert_array_equal(np.reshape(reset.states, (2, 5)), core.reset().states)
@@ -91,7 +92,7 @@ def test_sim_rejects_bad_actions_and_keeps_serving(graph, caller, actions, needl
     graph.spin()
     r = caller.call(StepDomain, "/t2/step", StepDomain.Request(actions=actions), check=False)
     assert r.status.code == Status.INVALID_ARGUMENT and needle in r.status.message
-    bad = caller.call(ResetDomain, "/t2/reset", ResetDomain.Request(domain="no_such", seed=-1), check=False)
+    bad = caller.call(ResetDomain, "/t2/reset", ResetDomain.Request(domain="no_such"), check=False)
     assert bad.status.code == Status.INVALID_ARGUMENT and "unknown domain" in bad.status.message
     ok = caller.call(StepDomain, "/t2/step", StepDomain.Request(actions=[0, 1, 2]))
     assert len(ok.states) == 6  # still the old domain, still serving
@@ -105,7 +106,7 @@ def test_sim_refuses_trial_counts_over_the_limit_before_allocating(graph, caller
     graph.add(SimNode, "t2b", {"num_trials": 3})
     graph.spin()
     for trials in (limit + 1, 2**32 - 1):
-        r = caller.call(ResetDomain, "/t2b/reset", ResetDomain.Request(domain=domain, num_trials=trials, seed=-1),
+        r = caller.call(ResetDomain, "/t2b/reset", ResetDomain.Request(domain=domain, num_trials=trials),
                         check=False)  # fmt: skip
         assert r.status.code == Status.INVALID_ARGUMENT and f"1..{limit}" in r.status.message, r.status.message
     ok = caller.call(StepDomain, "/t2b/step", StepDomain.Request(actions=[0, 1, 2]))
@@ -155,6 +156,7 @@ def test_casebase_build_query_list_export_import(graph, caller, tmp_path):
             projection=[0, 1, 2, 3],
             projection_width=2,
             similarity="manhattan",
+            use_threshold=True,
             threshold=0.2,
         ),
     )
@@ -192,7 +194,7 @@ def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
     missing = caller.call(
         QueryCases,
         "/t4/query",
-        QueryCases.Request(name="nope", dimension=2, problems=[0.0, 0.0], threshold=math.nan),
+        QueryCases.Request(name="nope", dimension=2, problems=[0.0, 0.0]),
         check=False,
     )
     assert missing.status.code == Status.NOT_FOUND and "nope" in missing.status.message
@@ -205,14 +207,14 @@ def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
     nan = caller.call(
         QueryCases,
         "/t4/query",
-        QueryCases.Request(name="cb", dimension=2, problems=[math.nan, 0.0], threshold=0.1),
+        QueryCases.Request(name="cb", dimension=2, problems=[math.nan, 0.0], use_threshold=True, threshold=0.1),
         check=False,
     )
     assert nan.status.code == Status.INVALID_ARGUMENT and "NaN" in nan.status.message
     wrong = caller.call(
         QueryCases,
         "/t4/query",
-        QueryCases.Request(name="cb", dimension=3, problems=[0.0] * 3, threshold=0.1),
+        QueryCases.Request(name="cb", dimension=3, problems=[0.0] * 3, use_threshold=True, threshold=0.1),
         check=False,
     )
     assert wrong.status.code == Status.INVALID_ARGUMENT
@@ -280,12 +282,8 @@ def test_mapper_learns_table1_through_two_sim_nodes(graph, caller):
     graph.spin()
     early = caller.call(MapAction, "/t5/mapper/map", MapAction.Request(target_action="west"), check=False)
     assert early.status.code == Status.FAILED_PRECONDITION and "learn" in early.status.message
-    r = caller.call(
-        LearnMapping,
-        "/t5/mapper/learn",
-        mc_learn_request(iterations=500_000, parallel=5000, seed=3),
-        timeout_s=120,
-    )
+    goal = mc_learn_goal(3, iterations=500_000, parallel=5000)
+    r = caller.send_goal(LearnMapping, "/t5/mapper/learn", goal).result()
     table = dict(
         zip(r.mapping.target_actions, (r.mapping.source_actions[i] for i in r.mapping.target_to_source), strict=True)
     )
@@ -303,7 +301,7 @@ def test_mapper_reports_missing_sim_as_unavailable(graph, caller):
     graph.add(MapperNode, "/t6/mapper", {"source_sim": "/t6/none", "target_sim": "/t6/none", "peer_wait_s": 0.5})
     graph.spin()
     t0 = time.monotonic()
-    r = caller.call(LearnMapping, "/t6/mapper/learn", mc_learn_request(iterations=10), check=False, timeout_s=10.0)
+    r = caller.send_goal(LearnMapping, "/t6/mapper/learn", mc_learn_goal(iterations=10)).result(check=False)
     assert r.status.code == Status.UNAVAILABLE and "/t6/none/reset is not available" in r.status.message
     assert time.monotonic() - t0 < 5.0  # peer_wait_s, not the 30 s call timeout
 
@@ -316,9 +314,8 @@ def test_mapper_refuses_sizes_over_the_limits_before_calling_the_simulators(grap
     graph.add(MapperNode, "/t6b/mapper", {"source_sim": "/t6b/none", "target_sim": "/t6b/none"})
     graph.spin()
     for field, value, rule in (("parallel", 2**32 - 2, "1..100000"), ("iterations", 2**32 - 1, "1..100000000")):
-        request = mc_learn_request(iterations=10)
-        setattr(request, field, value)
-        r = caller.call(LearnMapping, "/t6b/mapper/learn", request, check=False, timeout_s=5.0)
+        goal = mc_learn_goal(**{"iterations": 10, field: value})
+        r = caller.send_goal(LearnMapping, "/t6b/mapper/learn", goal).result(check=False)
         assert r.status.code == Status.INVALID_ARGUMENT and rule in r.status.message, r.status.message
 
 
@@ -327,19 +324,11 @@ def test_agent_rejects_bad_settings(graph, caller):
 
     graph.add(AgentNode, "t7")
     graph.spin()
-    r = caller.call(
-        ExperimentControl, "/t7/control", ExperimentControl.Request(command=0, settings_yaml="[1, 2"), check=False
-    )
-    assert r.status.code == Status.INVALID_ARGUMENT and "YAML" in r.status.message
-    r = caller.call(
-        ExperimentControl,
-        "/t7/control",
-        ExperimentControl.Request(command=0, settings_yaml="{stage: target, job: {domain: x}}"),
-        check=False,
-    )
+    r = caller.send_goal(RunJob, "/t7/run_job", RunJob.Goal(settings_yaml="[1, 2")).result(check=False)
+    assert r.status.code == Status.INVALID_ARGUMENT and "YAML" in r.status.message and r.state == "failed"
+    goal = RunJob.Goal(settings_yaml="{stage: target, job: {domain: x}}")
+    r = caller.send_goal(RunJob, "/t7/run_job", goal).result(check=False)
     assert r.status.code == Status.INVALID_ARGUMENT and "missing" in r.status.message
-    idle = caller.call(ExperimentControl, "/t7/control", ExperimentControl.Request(command=2))
-    assert idle.state == "idle"
 
 
 def test_spin_treats_the_shutdown_race_as_shutdown_and_real_errors_as_errors(monkeypatch):

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 from pathlib import Path
 
@@ -12,15 +11,15 @@ import pytest
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 
-from ros_harness import mc_learn_request, wait_until  # noqa: E402
+from ros_harness import mc_learn_goal, wait_until  # noqa: E402
 
+from l3_msgs.action import LearnMapping, RunJob  # noqa: E402
 from l3_msgs.msg import Status  # noqa: E402
 from l3_msgs.srv import (  # noqa: E402
     DescribeCaseBase,
-    ExperimentControl,
     GetMappingTable,
-    LearnMapping,
     QueryCases,
+    ReleaseDomain,
     ResetDomain,
     StepDomain,
 )
@@ -51,7 +50,9 @@ def test_executables_discover_each_other_and_answer(ros_context, tmp_path):
         assert names
         c = client.caller
         reset = c.call(
-            ResetDomain, "/proc/target/reset", ResetDomain.Request(domain="mountain_car_3d", num_trials=2, seed=1)
+            ResetDomain,
+            "/proc/target/reset",
+            ResetDomain.Request(domain="mountain_car_3d", num_trials=2, reseed=True, seed=1),
         )
         assert reset.num_trials == 2 and len(reset.states) == 8
         step = c.call(StepDomain, "/proc/target/step", StepDomain.Request(actions=[1, 4]))
@@ -60,20 +61,17 @@ def test_executables_discover_each_other_and_answer(ros_context, tmp_path):
         empty = c.call(
             QueryCases,
             "/proc/casebase/query",
-            QueryCases.Request(name="x", dimension=2, problems=[0.0, 0.0], threshold=math.nan),
+            QueryCases.Request(name="x", dimension=2, problems=[0.0, 0.0]),
             check=False,
         )
         assert empty.status.code == Status.NOT_FOUND
         table = c.call(GetMappingTable, "/proc/mapper/get_table", GetMappingTable.Request(), check=False)
         assert table.status.code == Status.FAILED_PRECONDITION
-        learned = c.call(
-            LearnMapping,
-            "/proc/mapper/learn",
-            mc_learn_request(iterations=500_000, parallel=5000, seed=0),
-            timeout_s=120,
-        ).mapping
+        c.call(ReleaseDomain, "/proc/target/release", ReleaseDomain.Request())
+        goal = mc_learn_goal(0, iterations=500_000, parallel=5000)
+        learned = c.send_goal(LearnMapping, "/proc/mapper/learn", goal).result().mapping
         assert np.asarray(learned.target_to_source).tolist() == [1, 0, 2, 0, 2]
-        assert c.call(ExperimentControl, "/proc/agent/control", ExperimentControl.Request(command=2)).state == "idle"
+        c.wait_for_action(RunJob, "/proc/agent/run_job")
     finally:
         client.destroy()
         graph.stop()

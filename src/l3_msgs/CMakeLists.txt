@@ -4,6 +4,7 @@ project(l3_msgs)
 find_package(ament_cmake REQUIRED)
 find_package(rosidl_default_generators REQUIRED)
 find_package(std_msgs REQUIRED)
+find_package(action_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Status.msg"
@@ -22,11 +23,12 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/ListCases.srv"
   "srv/DescribeCaseBase.srv"
   "srv/CaseBaseFile.srv"
-  "srv/LearnMapping.srv"
   "srv/MapAction.srv"
   "srv/GetMappingTable.srv"
-  "srv/ExperimentControl.srv"
-  DEPENDENCIES std_msgs
+  "srv/ReleaseDomain.srv"
+  "action/RunJob.action"
+  "action/LearnMapping.action"
+  DEPENDENCIES std_msgs action_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

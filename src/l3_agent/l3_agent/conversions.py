@@ -14,7 +14,7 @@ STAGES = ("source", "target")
 
 
 def parse_start(settings_yaml: str) -> tuple[str, str, LearningJob]:
-    """(experiment, stage, job) from an ExperimentControl START request's YAML."""
+    """(experiment, stage, job) from a RunJob goal's YAML."""
     try:
         doc = yaml.safe_load(settings_yaml)
     except yaml.YAMLError as exc:

@@ -1,31 +1,44 @@
 """Agent node: runs L3 learning stages by driving the simulator, case-base and mapper nodes.
 
-A START request carries one learning job (YAML: ``experiment``, ``stage`` source|target,
-``job``: the LearningJob settings). The job runs in a worker thread with its own client
-node: every lockstep tick is one ``step`` call to the stage's simulator (N trials at once;
-the learners' weight updates run while it is out) and, for CB-HARL, one batched ``query`` to
-the case base. A source job ends by sampling the
-learned Q and calling the case base's ``build`` for each requested construction. Results
-(per-trial episode curves; ``learning_s``, the wall time of the job's learning, and for a
-source job its Q sampling; the case bases built) are returned by STATUS once the job is done.
+A ``run_job`` goal carries one learning job (YAML: ``experiment``, ``stage`` source|target,
+``job``: the LearningJob settings). The goal runs on a thread of the node's multi-threaded
+executor with its own client node: every lockstep tick is one ``step`` call to the stage's
+simulator (N trials at once; the learners' weight updates run while it is out) and, for
+CB-HARL, one batched ``query`` to the case base. A source job ends by sampling the learned Q
+and calling the case base's ``build`` for each requested construction. The job holds the
+simulator's lease (owner: the job's client node) and releases it at the end.
 
-Services (relative to the node's namespace):
-    control (l3_msgs/srv/ExperimentControl): START a job, CANCEL it, or poll its STATUS.
+A job stops early, with the curves so far, when its goal is cancelled (state ``cancelled``)
+or when its controller vanished: the node the goal names in ``controller`` (or, if it names
+none, every ``run_job`` client) has been off the graph for ``controller_timeout_s`` (state
+``stopped``, goal aborted, the reason in the result, the status message and the log).
+
+Actions (relative to the node's namespace):
+    run_job (l3_msgs/action/RunJob): one job at a time (a second goal is aborted with
+        FAILED_PRECONDITION). Feedback (every progress_period_s): episodes done in total and
+        per trial, each trial's latest return and xi. Result: the curves, ``learning_s`` (the
+        wall time of the learning and, for a source job, its Q sampling), the case bases built.
+
+Services: none of its own (parameters only).
 
 Topics (published):
-    episode_stats (l3_msgs/msg/EpisodeStats): the episodes that ended, per tick (reliable).
-    status (l3_msgs/msg/ExperimentStatus): progress, at most every progress_period_s (reliable).
+    episode_stats (l3_msgs/msg/EpisodeStats): the episodes that ended, per tick. Reliable,
+        keep-last 1000: the recorder must not lose an episode.
+    status (l3_msgs/msg/ExperimentStatus): progress, at most every progress_period_s and at
+        every state change. Reliable, transient-local, depth 1: a late joiner gets the latest.
 
 Peers are named relative to the graph namespace, the parent of this node's namespace (node
 ``/l3/agent`` finds ``/l3/source``); absolute names work too.
 
-Parameters:
+Parameters (at the next job; progress_period_s and controller_timeout_s at once):
     source_sim (string, "source"): namespace of the source-domain simulator node.
     target_sim (string, "target"): namespace of the target-domain simulator node.
     casebase (string, "casebase"): namespace of the case-base node.
     mapper (string, "mapper"): namespace of the mapper node.
-    call_timeout_s (double, 30.0): how long a peer may take to answer one call.
-    progress_period_s (double, 1.0): period of the status topic while a job runs.
+    call_timeout_s (double, 30.0): how long a peer may take to answer one call (s).
+    progress_period_s (double, 1.0): period of the feedback and status messages (s).
+    controller_timeout_s (double, 10.0): a job stops when its controller was off the graph for
+        this long (s).
     service_introspection (string, "off"): off | metadata | contents: publish each service's
         request/response events on <service>/_service_event (recorded to the bag).
 """
@@ -37,172 +50,267 @@ import threading
 import time
 
 import numpy as np
+from rclpy.action import ActionServer, CancelResponse
+from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from l3_agent.conversions import build_request, parse_start, stats_message
 from l3_agent.core.job import LearningJob, execute
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import CaseRetriever, SimClient
 from l3_common.lifecycle import spin_node
-from l3_common.service import declare_service_introspection, guarded
+from l3_common.parameters import Spec, declare, namespace_name
+from l3_common.service import declare_service_introspection, failure_status
+from l3_msgs.action import RunJob
 from l3_msgs.msg import EpisodeStats, ExperimentStatus, Status
-from l3_msgs.srv import BuildCaseBase, ExperimentControl, GetMappingTable
+from l3_msgs.srv import BuildCaseBase, GetMappingTable
 
 EVENTS_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+STATUS_QOS = QoSProfile(
+    depth=1,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+CONTROLLER_CHECK_S = 0.5  # how often a running job looks for its action clients
+
+PARAMETERS = (
+    Spec("source_sim", "source", "namespace of the source-domain simulator node", check=namespace_name),
+    Spec("target_sim", "target", "namespace of the target-domain simulator node", check=namespace_name),
+    Spec("casebase", "casebase", "namespace of the case-base node", check=namespace_name),
+    Spec("mapper", "mapper", "namespace of the mapper node", check=namespace_name),
+    Spec("call_timeout_s", 30.0, "how long a peer may take to answer one call (s)", low=0.01, high=3600.0),
+    Spec("progress_period_s", 1.0, "period of the feedback and status messages (s)", low=0.01, high=3600.0),
+    Spec(
+        "controller_timeout_s", 10.0, "a job stops when no run_job client was seen this long (s)", low=0.5, high=86400.0
+    ),
+)
+
+
+class JobProgress:
+    """What a running job has done: episodes per trial, each trial's latest return and xi."""
+
+    def __init__(self, trials: int, episodes: int):
+        self.total = trials * episodes
+        self.trial_episodes = np.zeros(trials, dtype=np.int64)
+        self.latest_returns = np.full(trials, np.nan)
+        self.xi = np.full(trials, np.nan)
+
+    @property
+    def done(self) -> int:
+        return int(self.trial_episodes.sum())
+
+    def add(self, batch) -> None:
+        trials = np.asarray(batch.trials, dtype=np.int64)
+        self.trial_episodes[trials] += 1
+        self.latest_returns[trials] = batch.returns
+        self.xi[trials] = batch.xi
+
+    def feedback(self) -> RunJob.Feedback:
+        return RunJob.Feedback(
+            episodes_done=self.done,
+            episodes_total=self.total,
+            trial_episodes=[int(v) for v in self.trial_episodes],
+            latest_returns=[float(v) for v in self.latest_returns],
+            xi=[float(v) for v in self.xi],
+        )
 
 
 class AgentNode(Node):
     def __init__(self, **kwargs):
         super().__init__("agent", **kwargs)
-        self.declare_parameter("source_sim", "source")
-        self.declare_parameter("target_sim", "target")
-        self.declare_parameter("casebase", "casebase")
-        self.declare_parameter("mapper", "mapper")
-        self.declare_parameter("call_timeout_s", 30.0)
-        self.declare_parameter("progress_period_s", 1.0)
+        declare(self, PARAMETERS)
         self.stats_pub = self.create_publisher(EpisodeStats, "episode_stats", EVENTS_QOS)
-        self.status_pub = self.create_publisher(ExperimentStatus, "status", EVENTS_QOS)
-        self.create_service(ExperimentControl, "control", guarded(self, "control")(self._on_control))
-        self._lock = threading.Lock()
-        self._worker: threading.Thread | None = None
-        self._cancel = threading.Event()
-        self._state, self._message, self._experiment, self._label = "idle", "", "", ""
-        self._done, self._total, self._stage = 0, 0, ""
-        self._result: dict = {}
+        self.status_pub = self.create_publisher(ExperimentStatus, "status", STATUS_QOS)
+        self._busy = threading.Lock()  # one job at a time
+        self._stop = threading.Event()  # set by destroy_node: a running job ends
+        self._state, self._message, self._experiment, self._label, self._stage = "idle", "", "", "", ""
+        self._progress = JobProgress(0, 0)
         self._last_status = 0.0
+        self._run_job = ActionServer(
+            self,
+            RunJob,
+            "run_job",
+            self._on_run_job,
+            callback_group=ReentrantCallbackGroup(),
+            cancel_callback=lambda _request: CancelResponse.ACCEPT,
+        )
+        self._feedback_topic = self.resolve_topic_name("run_job") + "/_action/feedback"
         declare_service_introspection(self)
+        self._publish_status(force=True)
 
-    # -- control ---------------------------------------------------------------------------
-    def _on_control(self, request: ExperimentControl.Request, response: ExperimentControl.Response):
-        if request.command == ExperimentControl.Request.START:
-            experiment, stage, job = parse_start(request.settings_yaml)
-            with self._lock:
-                if self._state == "running":
-                    raise RuntimeError(f"a job is already running ({self._experiment}/{self._label})")
-                self._cancel.clear()
-                self._state, self._message, self._result = "running", "", {}
-                self._experiment, self._label, self._stage = experiment, job.label or stage, stage
-                self._done, self._total = 0, job.trials * job.episodes
-            self._worker = threading.Thread(target=self._run, args=(stage, job), daemon=True)
-            self._worker.start()
-        elif request.command == ExperimentControl.Request.CANCEL:
-            self._cancel.set()
-        elif request.command != ExperimentControl.Request.STATUS:
-            raise ValueError(f"unknown command {request.command}; use START (0), CANCEL (1) or STATUS (2)")
-        with self._lock:
-            response.experiment = self._experiment
-            response.state = self._state
-            response.episodes_done = self._done
-            response.episodes_total = self._total
-            response.result_json = json.dumps(self._result) if self._state == "done" else ""
-            if self._state == "failed":
-                response.status = Status(code=Status.FAILED_PRECONDITION, message=f"job failed: {self._message}")
-        return response
+    # -- run_job (action) ------------------------------------------------------------------
+    def _on_run_job(self, goal_handle) -> RunJob.Result:
+        result = RunJob.Result(state="failed")
+        if not self._busy.acquire(blocking=False):
+            result.status = Status(
+                code=Status.FAILED_PRECONDITION, message=f"run_job: a job is running ({self._experiment}/{self._label})"
+            )
+            goal_handle.abort()
+            return result
+        try:
+            experiment, stage, job = parse_start(goal_handle.request.settings_yaml)
+            self._experiment, self._label, self._stage = experiment, job.label or stage, stage
+            self._progress = JobProgress(job.trials, job.episodes)
+            self._set_state("running")
+            stop = self._stopper(goal_handle)
+            outputs = self._execute(stage, job, goal_handle, stop)
+            result.learning_s = outputs["learning_s"]
+            result.case_bases = outputs["case_bases"]
+            result.result_json = json.dumps(outputs)
+            if not stop():
+                result.state = "done"
+                goal_handle.succeed()
+            else:  # cancelled on request, or stopped (its controller vanished, the node stopping)
+                done, total = self._progress.done, self._progress.total
+                result.state = "cancelled" if goal_handle.is_cancel_requested else "stopped"
+                self._message = self._message or f"{result.state} after {done} of {total} episodes"
+                result.status.message = f"run_job: {self._message}"
+                (goal_handle.canceled if goal_handle.is_cancel_requested else goal_handle.abort)()
+        except Exception as exc:
+            if not self.context.ok():  # a stop signal shut the context down under the job
+                return result
+            result.status = failure_status(self, "run_job", exc)
+            self._message = result.status.message
+            goal_handle.abort()
+        finally:
+            result.episodes_done, result.episodes_total = self._progress.done, self._progress.total
+            self._set_state(result.state)
+            self._busy.release()
+        return result
 
-    # -- worker ----------------------------------------------------------------------------
+    def _controller_present(self, controller: str) -> bool:
+        if not controller:
+            return self.count_subscribers(self._feedback_topic) > 0  # (every action client subscribes)
+        nodes = self.get_node_names_and_namespaces()
+        return any(f"{ns.rstrip('/')}/{name}" == controller for name, ns in nodes)
+
+    def _stopper(self, goal_handle):
+        """``should_stop`` of a job: its goal cancelled, the node stopping, or its controller gone
+        (once true, it stays true)."""
+        seen = [time.monotonic()]
+        checked = [0.0]
+        stopped = [False]
+        controller = goal_handle.request.controller
+
+        def stop() -> bool:
+            if stopped[0] or goal_handle.is_cancel_requested or self._stop.is_set() or not self.context.ok():
+                stopped[0] = True
+                return True
+            now = time.monotonic()
+            if now - checked[0] >= CONTROLLER_CHECK_S:
+                checked[0] = now
+                if self._controller_present(controller):
+                    seen[0] = now
+                elif now - seen[0] > self.get_parameter("controller_timeout_s").value:
+                    who = controller or "no run_job client"
+                    self._message = f"stopped: {who} off the graph for {now - seen[0]:.1f} s (its controller vanished)"
+                    self.get_logger().warning(f"job {self._label}: {self._message}")
+                    stopped[0] = True
+            return stopped[0]
+
+        return stop
+
     def _peer(self, name: str, service: str) -> str:
         prefix = self.get_parameter(name).value
         return f"{prefix.rstrip('/')}/{service}" if prefix else service
 
-    def _run(self, stage: str, job: LearningJob) -> None:
+    def _execute(self, stage: str, job: LearningJob, goal_handle, stop) -> dict:
         caller = ServiceCaller(
             "agent_worker",
             namespace=graph_namespace(self.get_namespace()),
             context=self.context,
             timeout_s=float(self.get_parameter("call_timeout_s").value),
         )
-        try:
-            result = self._execute(caller, stage, job)
-            with self._lock:
-                self._state = "cancelled" if self._cancel.is_set() else "done"
-                self._result = result
-        except Exception as exc:
-            with self._lock:
-                self._state, self._message = "failed", str(exc)
-            if self.context.ok():
-                self.get_logger().error(f"job {self._label} failed: {exc}")
-        finally:
-            if self.context.ok():  # (a stop signal shut the context down under the job: nothing to tell)
-                caller.destroy()
-                self._publish_status(force=True)
-
-    def _execute(self, caller: ServiceCaller, stage: str, job: LearningJob) -> dict:
         sim = self.get_parameter("source_sim" if stage == "source" else "target_sim").value
         env = SimClient(caller, sim, job.domain, job.trials, job.seed, job.domain_options)
-        retriever = mapping = None
-        if job.heuristic.type == "cases":
-            h = job.heuristic
-            if h.mapping is not None:
-                mapping = np.asarray(h.mapping)
-            else:
-                table = caller.call(GetMappingTable, self._peer("mapper", "get_table"), GetMappingTable.Request())
-                mapping = np.asarray(table.mapping.target_to_source)
-            retriever = CaseRetriever(
-                caller,
-                self._peer("casebase", "query"),
-                h.case_base,
-                similarity=h.similarity,
-                threshold=h.threshold,
-                projections=None if h.projections is None else np.asarray(h.projections),
+        try:
+            retriever = mapping = None
+            if job.heuristic.type == "cases":
+                h = job.heuristic
+                if h.mapping is not None:
+                    mapping = np.asarray(h.mapping)
+                else:
+                    table = caller.call(GetMappingTable, self._peer("mapper", "get_table"), GetMappingTable.Request())
+                    mapping = np.asarray(table.mapping.target_to_source)
+                retriever = CaseRetriever(
+                    caller,
+                    self._peer("casebase", "query"),
+                    h.case_base,
+                    similarity=h.similarity,
+                    threshold=h.threshold,
+                    projections=None if h.projections is None else np.asarray(h.projections),
+                )
+            started = time.perf_counter()
+            result = execute(
+                job,
+                env,
+                retriever=retriever,
+                mapping=mapping,
+                on_episodes=lambda batch: self._on_episodes(batch, goal_handle),
+                should_stop=stop,
             )
-        started = time.perf_counter()
-        result = execute(
-            job,
-            env,
-            retriever=retriever,
-            mapping=mapping,
-            on_episodes=self._on_episodes,
-            should_stop=self._cancel.is_set,
-        )
-        learning_s = time.perf_counter() - started
-        built = []
-        for build, states, values in result.case_samples:
-            reply = caller.call(
-                BuildCaseBase, self._peer("casebase", "build"), build_request(build, env, states, values, job.domain)
-            )
-            built.append(reply.info.name)
-        return {
-            "label": job.label,
-            "curves": result.curves.to_dict(),
-            "learning_s": learning_s,
-            "case_bases": built,
-            "mapping": None if mapping is None else [int(v) for v in mapping],
-        }
+            learning_s = time.perf_counter() - started
+            built = []
+            if not stop():  # (a stopped source job's half-learned Q builds no case base)
+                for build, states, values in result.case_samples:
+                    request = build_request(build, env, states, values, job.domain)
+                    built.append(caller.call(BuildCaseBase, self._peer("casebase", "build"), request).info.name)
+            return {
+                "label": job.label,
+                "curves": result.curves.to_dict(),
+                "learning_s": learning_s,
+                "case_bases": built,
+                "mapping": None if mapping is None else [int(v) for v in mapping],
+            }
+        finally:
+            if self.context.ok():  # (a stop signal shut the context down under the job: nothing to tell)
+                env.release()
+                caller.destroy()
 
-    def _on_episodes(self, batch) -> None:
+    def _on_episodes(self, batch, goal_handle) -> None:
         self.stats_pub.publish(stats_message(batch, self._experiment, self._label, self.get_clock().now().to_msg()))
-        with self._lock:
-            self._done += len(batch.trials)
-        self._publish_status()
+        self._progress.add(batch)
+        if self._publish_status():
+            goal_handle.publish_feedback(self._progress.feedback())
 
-    def _publish_status(self, force: bool = False) -> None:
+    def _set_state(self, state: str) -> None:
+        self._state = state
+        if state == "running":
+            self._message = ""
+        self._publish_status(force=True)
+
+    def _publish_status(self, force: bool = False) -> bool:
+        """Publish the status if ``progress_period_s`` passed (or ``force``); say whether it did."""
         now = time.monotonic()
         if not force and now - self._last_status < float(self.get_parameter("progress_period_s").value):
-            return
+            return False
         self._last_status = now
-        with self._lock:
-            msg = ExperimentStatus(
-                experiment=self._experiment,
-                algorithm=self._label,
-                stage=self._stage,
-                state=self._state,
-                episodes_done=self._done,
-                episodes_total=self._total,
-                message=self._message,
-            )
+        msg = ExperimentStatus(
+            experiment=self._experiment,
+            algorithm=self._label,
+            stage=self._stage,
+            state=self._state,
+            episodes_done=self._progress.done,
+            episodes_total=self._progress.total,
+            message=self._message,
+        )
         msg.header.stamp = self.get_clock().now().to_msg()
-        self.status_pub.publish(msg)
+        if self.context.ok():
+            self.status_pub.publish(msg)
+        return True
 
     def destroy_node(self) -> None:
-        self._cancel.set()
-        if self._worker is not None:
-            self._worker.join(timeout=10.0)
+        self._stop.set()
+        if self._busy.acquire(timeout=10.0):  # the running job (if any) sees the stop within a tick
+            self._busy.release()
+        self._run_job.destroy()
         super().destroy_node()
 
 
 def main(args=None) -> None:
-    spin_node(AgentNode, args)
+    spin_node(AgentNode, args, threads=4)
 
 
 if __name__ == "__main__":

@@ -1,6 +1,6 @@
 """``l3``: the project's command line.
 
-    l3 demo                         the three L3 stages through the node graph (small default)
+    l3 demo [--attach NS]           the three L3 stages through the node graph (small default)
     l3 run CONFIG [--backend B]     an experiment, in-process (default) or through the graph
     l3 reproduce table1|table2|table3|table4|fig2|fig4|fig5|fig6|fig7 [--config C] [--trials N] [--episodes E]
     l3 reproduce table5|fig8|fig9|fig10|fig11 [--quick]   Experiment 2 (Acrobot -> humanoid)
@@ -9,6 +9,7 @@
     l3 replay BAG [--rate R]        re-publish a bag's topics in time order
     l3 casebase describe|list|query ...   calls to a running case-base node
     l3 mapper table|map ACTION      calls to a running mapper node
+    l3 params CONFIG [--out DIR]    the nodes' ROS parameter file of an experiment (ros2 launch)
     l3 nodes                        how to start each node here and on a full ROS install
 
 Every command that computes something prints progress, then its table, and as its last
@@ -18,11 +19,13 @@ line the run folder.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
 import signal
 import sys
+from pathlib import Path
 
 import yaml
 
@@ -30,10 +33,10 @@ from l3_bringup.experiment import Experiment, load_experiment, set_dotted
 from l3_bringup.metrics import PAPER_TABLE2, format_table2
 
 NODE_TABLE = [
-    ("l3_sim", "sim_node", "simulator: reset/step services, state/action topics"),
-    ("l3_agent", "agent_node", "learner: control service, episode_stats/status topics"),
+    ("l3_sim", "sim_node", "simulator: reset/step/release services, state/action topics"),
+    ("l3_agent", "agent_node", "learner: run_job action, episode_stats/status topics"),
     ("l3_casebase", "casebase_node", "case base: build/insert/query/list/describe/export/import"),
-    ("l3_mapper", "mapper_node", "Hebbian mapper: learn/map/get_table"),
+    ("l3_mapper", "mapper_node", "Hebbian mapper: learn action, map/get_table services"),
 ]
 
 
@@ -58,13 +61,13 @@ def cmd_demo(args) -> int:
     import yaml
 
     from l3_bringup.bags import write_curves
-    from l3_bringup.graph import NODES, GraphClient, launch_graph, mapper_parameters
+    from l3_bringup.graph import GraphClient, launch_graph, node_parameters
     from l3_bringup.pipeline import algorithm_metrics, new_run_dir, run_graph, write_run
     from l3_bringup.recorder import BagWriter, run_metadata, start_recorder, wait_until_quiet
 
     exp = Experiment(load_experiment(args.config, _overrides(args)))
     run_dir = new_run_dir(f"{exp.name}-demo", args.runs_dir)
-    namespace = f"l3demo{os.getpid()}"
+    namespace = args.attach.strip("/") if args.attach else f"l3demo{os.getpid()}"
     print(
         f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID', '0')} "
         f"ROS_AUTOMATIC_DISCOVERY_RANGE={os.environ.get('ROS_AUTOMATIC_DISCOVERY_RANGE', '')}",
@@ -72,15 +75,20 @@ def cmd_demo(args) -> int:
     )
     rclpy.init()
     try:
-        introspection = str(exp.settings.get("recording", {}).get("service_introspection", "contents"))
-        parameters = {sub: {"service_introspection": introspection} for _, _, sub, _ in NODES}
-        parameters["mapper"].update(mapper_parameters(exp.settings["mapping"]))
-        with launch_graph(namespace, run_dir / "logs", parameters=parameters) as graph:
-            print(
-                f"started {len(graph.processes)} node processes under /{namespace} "
-                f"(pids {[p.pid for p in graph.processes]})",
-                flush=True,
-            )
+        parameters = node_parameters(exp.settings)
+        introspection = parameters["agent"]["service_introspection"]
+        # --attach: the nodes run already (`ros2 launch l3_bringup l3.launch.py namespace:=NS`)
+        launched = (
+            contextlib.nullcontext()
+            if args.attach
+            else launch_graph(namespace, run_dir / "logs", parameters=parameters)
+        )
+        with launched as graph:
+            if graph is None:
+                print(f"attached to the node graph under /{namespace}", flush=True)
+            else:
+                pids = [p.pid for p in graph.processes]
+                print(f"started {len(pids)} node processes under /{namespace} (pids {pids})", flush=True)
             client = GraphClient(namespace)
             meta = run_metadata(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True))
             bag = BagWriter(run_dir / "bag", meta)
@@ -89,7 +97,7 @@ def cmd_demo(args) -> int:
             try:
                 for name in client.wait_for_graph():
                     print(f"  discovered {name}", flush=True)
-                _one_call_each(client)
+                _one_call_each(client, exp.settings)
                 _wait_for_recorder(recorder, namespace, with_service_events=introspection != "off")
                 outputs = run_graph(exp, client, workers=args.workers)
                 wait_until_quiet(bag)
@@ -123,10 +131,8 @@ RECORDED_TOPICS = (
 SERVICE_EVENT_TOPICS = (  # Jazzy service introspection, one per service the stages call
     "source/step/_service_event",
     "target/step/_service_event",
-    "agent/control/_service_event",
     "casebase/query/_service_event",
     "casebase/build/_service_event",
-    "mapper/learn/_service_event",
 )
 
 
@@ -145,27 +151,23 @@ def _wait_for_recorder(recorder, namespace: str, timeout_s: float = 30.0, *, wit
     raise TimeoutError(f"recorder did not match all of {sorted(wanted)} within {timeout_s:.0f} s")
 
 
-def _one_call_each(client) -> None:
-    from l3_msgs.srv import DescribeCaseBase, ExperimentControl, GetMappingTable, ResetDomain
+def _one_call_each(client, settings: dict) -> None:
+    from l3_msgs.action import RunJob
+    from l3_msgs.srv import DescribeCaseBase, GetMappingTable, ReleaseDomain, ResetDomain
 
-    reset = client.caller.call(ResetDomain, client.service("source", "reset"), ResetDomain.Request(seed=-1))
-    print(f"  source sim answers reset: {reset.domain} state {list(reset.state_names)}")
-    reset = client.caller.call(
-        ResetDomain, client.service("target", "reset"), ResetDomain.Request(domain="mountain_car_3d", seed=-1)
-    )
-    print(f"  target sim answers reset: {reset.domain} state {list(reset.state_names)}")
+    for side in ("source", "target"):
+        request = ResetDomain.Request(domain=settings[side]["domain"])
+        reset = client.caller.call(ResetDomain, client.service(side, "reset"), request)
+        client.caller.call(ReleaseDomain, client.service(side, "release"), ReleaseDomain.Request())
+        print(f"  {side} sim answers reset: {reset.domain} state {list(reset.state_names)}")
     described = client.caller.call(DescribeCaseBase, client.service("casebase", "describe"), DescribeCaseBase.Request())
     print(f"  casebase answers describe: {len(described.case_bases)} case bases stored")
     table = client.caller.call(
         GetMappingTable, client.service("mapper", "get_table"), GetMappingTable.Request(), check=False
     )
     print(f"  mapper answers get_table: status {table.status.code} ({table.status.message or 'ok'})")
-    status = client.caller.call(
-        ExperimentControl,
-        client.service("agent", "control"),
-        ExperimentControl.Request(command=ExperimentControl.Request.STATUS),
-    )
-    print(f"  agent answers control STATUS: {status.state}", flush=True)
+    client.caller.wait_for_action(RunJob, client.service("agent", "run_job"))
+    print("  agent serves the run_job action", flush=True)
 
 
 def cmd_run(args) -> int:
@@ -319,6 +321,21 @@ def cmd_mapper(args) -> int:
     return 0
 
 
+def cmd_params(args) -> int:
+    from l3_bringup.graph import node_parameters, params_file_text
+
+    name = Path(args.config).stem  # (a packaged name, or a file's)
+    text = params_file_text(name, node_parameters(Experiment(load_experiment(args.config)).settings))
+    if args.out is None:
+        print(text, end="")
+        return 0
+    args.out.mkdir(parents=True, exist_ok=True)
+    path = args.out / f"{name}.yaml"
+    path.write_text(text)
+    print(path)
+    return 0
+
+
 def cmd_nodes(_args) -> int:
     print("Start a node here (wheels venv; after `source tools/env.sh`):")
     for pkg, exe, what in NODE_TABLE:
@@ -326,6 +343,8 @@ def cmd_nodes(_args) -> int:
     print("On a full ROS 2 Jazzy install:")
     for pkg, exe, _ in NODE_TABLE:
         print(f"  ros2 run {pkg} {exe} --ros-args -r __ns:=/l3/<name>")
+    print("  ros2 launch l3_bringup l3.launch.py experiment:=mountain_car   # the whole graph under /l3")
+    print("  l3 demo --attach l3                                            # the demo through it")
     return 0
 
 
@@ -345,11 +364,13 @@ def parser() -> argparse.ArgumentParser:
 
     q = sub.add_parser("demo", help="the L3 pipeline through the node graph (small)")
     sized(q, "demo")
+    q.add_argument("--attach", metavar="NS", help="use the node graph running under /NS (ros2 launch) instead")
     q.set_defaults(func=cmd_demo)
     q = sub.add_parser("run", help="run an experiment")
     sized(q, "mountain_car")
     q.add_argument("config_file", nargs="?", help="experiment YAML (overrides --config)")
     q.add_argument("--backend", choices=("inprocess", "graph"), default="inprocess")
+    q.add_argument("--attach", metavar="NS", help="graph backend: the node graph running under /NS (ros2 launch)")
     q.set_defaults(func=lambda a: cmd_run(_with_config(a)))
     q = sub.add_parser("reproduce", help="reproduce a table/figure of the paper (full size)")
     q.add_argument("what", choices=("table1", "table2", "table3", "table4", "fig2", "fig4", "fig5", "fig6", "fig7",
@@ -397,6 +418,10 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("target_action", nargs="?", default="")
     q.add_argument("--ns", default="l3")
     q.set_defaults(func=cmd_mapper)
+    q = sub.add_parser("params", help="the nodes' ROS parameter file of an experiment (for ros2 launch)")
+    q.add_argument("config", help="experiment YAML (path or packaged name)")
+    q.add_argument("--out", type=__import__("pathlib").Path, help="write <out>/<experiment>.yaml instead of printing")
+    q.set_defaults(func=cmd_params)
     q = sub.add_parser("nodes", help="how to start each node")
     q.set_defaults(func=cmd_nodes)
     return p

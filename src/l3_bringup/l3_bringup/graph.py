@@ -1,8 +1,9 @@
 """The graph backend: the L3 nodes as processes, driven over DDS by an orchestrator.
 
 ``launch_graph`` starts the simulator (source and target), case-base, mapper and agent node
-executables in one namespace; ``GraphClient`` drives them (agent ``control``, mapper
-``learn``, case-base ``list``) and ``run_graph`` runs an experiment's stages through them.
+executables in one namespace; ``GraphClient`` drives them (the agent's ``run_job`` and the
+mapper's ``learn`` actions, case-base services) and ``run_graph`` runs an experiment's
+stages through them.
 Processes are stopped with SIGINT (then SIGKILL) and the Fast DDS shared-memory files that no
 living process owns are removed.
 """
@@ -10,7 +11,6 @@ living process owns are removed.
 from __future__ import annotations
 
 import json
-import math
 import os
 import signal
 import subprocess
@@ -27,7 +27,8 @@ from l3_casebase.core import CaseBase
 from l3_common.caller import ServiceCaller
 from l3_common.lifecycle import PARENT_PID_ENV
 from l3_common.shm import clean_stale_shm
-from l3_msgs.srv import DescribeCaseBase, ExperimentControl, LearnMapping, ListCases
+from l3_msgs.action import LearnMapping, RunJob
+from l3_msgs.srv import DescribeCaseBase, ListCases, ResetDomain
 
 NODES = (  # (package, executable, namespace below the graph's, node name)
     ("l3_sim", "sim_node", "source", "sim"),
@@ -75,11 +76,33 @@ class Graph:
         self.stop()
 
 
-def mapper_parameters(mapping: dict) -> dict:
-    """The mapper node's parameters for an experiment's ``mapping`` settings that its ``learn``
-    request does not carry (how consequences are measured, Eq. 10)."""
-    keys = ("source_consequences", "target_consequences", "after_reset")
-    return {k: mapping[k] for k in keys if k in mapping}
+MAPPER_KEYS = ("learning_rate", "bias", "iterations", "activation", "parallel", "source_consequences",
+               "target_consequences", "after_reset")  # fmt: skip
+
+
+def node_parameters(settings: dict) -> dict[str, dict]:
+    """Each node's parameters, by its namespace below the graph's, for an experiment's settings.
+
+    The simulators start on the experiment's source and target domains, the mapper's
+    parameters are the experiment's ``mapping`` settings (so a ``learn`` goal without overrides
+    learns the experiment's mapping), and every node records its service events as
+    ``recording.service_introspection`` says (default ``contents``). ``launch_graph`` passes
+    them as ``-p``; ``params_file_text`` writes them for ``ros2 launch``.
+    """
+    introspection = str(settings.get("recording", {}).get("service_introspection", "contents"))
+    out: dict[str, dict] = {sub: {"service_introspection": introspection} for _, _, sub, _ in NODES}
+    out["source"]["domain"] = settings["source"]["domain"]
+    out["target"]["domain"] = settings["target"]["domain"]
+    out["mapper"].update({k: settings["mapping"][k] for k in MAPPER_KEYS if k in settings["mapping"]})
+    return out
+
+
+def params_file_text(experiment: str, parameters: dict[str, dict]) -> str:
+    """A ROS 2 parameter file (``--params-file``) of ``parameters``: one section per node, its
+    namespace matched below any graph namespace (``/**/source/sim``)."""
+    doc = {f"/**/{sub}/{node}": {"ros__parameters": parameters[sub]} for _, _, sub, node in NODES}
+    header = f"# The L3 nodes' parameters for experiment {experiment}: `l3 params {experiment}` writes this file.\n"
+    return header + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
 
 
 def launch_graph(namespace: str, log_dir: Path, *, parameters: dict[str, dict] | None = None) -> Graph:
@@ -115,49 +138,56 @@ class GraphClient:
         return f"{self.ns}/{sub}/{name}"
 
     def wait_for_graph(self, timeout_s: float = 30.0) -> list[str]:
-        """Block until every node's first service is discoverable; return their names."""
-        wanted = [
-            (ExperimentControl, "agent", "control"),
-            (LearnMapping, "mapper", "learn"),
-            (ListCases, "casebase", "list"),
-        ]
-        from l3_msgs.srv import ResetDomain
-
-        wanted += [(ResetDomain, "source", "reset"), (ResetDomain, "target", "reset")]
-        for srv, sub, name in wanted:
+        """Block until every node's first service or action is discoverable; return their names."""
+        services = [(ListCases, "casebase", "list"), (ResetDomain, "source", "reset"), (ResetDomain, "target", "reset")]
+        actions = [(RunJob, "agent", "run_job"), (LearnMapping, "mapper", "learn")]
+        for srv, sub, name in services:
             self.caller.wait_for(srv, self.service(sub, name), timeout_s)
-        return [self.service(sub, name) for _, sub, name in wanted]
+        for action, sub, name in actions:
+            self.caller.wait_for_action(action, self.service(sub, name), timeout_s)
+        return [self.service(sub, name) for _, sub, name in services + actions]
 
-    def run_job(self, experiment: str, stage: str, job: LearningJob, progress=None, poll_s: float = 0.2) -> dict:
-        settings = yaml.safe_dump(
-            {"experiment": experiment, "stage": stage, "job": job_to_dict(job)}, allow_unicode=True
-        )
-        control = self.service("agent", "control")
-        self.caller.call(ExperimentControl, control, ExperimentControl.Request(command=0, settings_yaml=settings))
-        done = 0
-        while True:
-            r = self.caller.call(ExperimentControl, control, ExperimentControl.Request(command=2))
-            if progress is not None and r.episodes_done > done:
-                progress(r.episodes_done - done)
-                done = r.episodes_done
-            if r.state == "done":
-                return json.loads(r.result_json)
-            if r.state in ("cancelled", "idle"):
-                raise RuntimeError(f"agent job {job.label or stage} ended as {r.state}")
-            time.sleep(poll_s)
+    @staticmethod
+    def job_settings(experiment: str, stage: str, job: LearningJob) -> str:
+        """A ``run_job`` goal's ``settings_yaml`` for ``job``."""
+        return yaml.safe_dump({"experiment": experiment, "stage": stage, "job": job_to_dict(job)}, allow_unicode=True)
+
+    def start_job(self, experiment: str, stage: str, job: LearningJob, progress=None):
+        """Send the agent a ``run_job`` goal; returns the accepted ``PendingGoal``.
+
+        ``progress(k)`` is told each time k more episodes have ended (from the feedback)."""
+        settings = self.job_settings(experiment, stage, job)
+        done = [0]
+
+        def on_feedback(message) -> None:
+            now = int(message.feedback.episodes_done)
+            if progress is not None and now > done[0]:
+                progress(now - done[0])
+            done[0] = max(done[0], now)
+
+        goal = RunJob.Goal(settings_yaml=settings, controller=self.caller.node.get_fully_qualified_name())
+        return self.caller.send_goal(RunJob, self.service("agent", "run_job"), goal, feedback=on_feedback)
+
+    def run_job(self, experiment: str, stage: str, job: LearningJob, progress=None) -> dict:
+        """Run one job through the agent and return its outputs (curves, learning_s, ...)."""
+        result = self.start_job(experiment, stage, job, progress).result()
+        if result.state != "done":
+            raise RuntimeError(f"agent job {job.label or stage} ended as {result.state}: {result.status.message}")
+        return json.loads(result.result_json)
 
     def learn_mapping(self, settings: dict, source_domain: str, target_domain: str, seed: int):
-        request = LearnMapping.Request(
+        """Learn the mapping through the mapper's ``learn`` action; ``settings``' Hebbian keys
+        (learning_rate, bias, iterations, activation, parallel) override its parameters."""
+        from l3_mapper.conversions import OVERRIDABLE
+
+        overrides = {k: settings[k] for k in OVERRIDABLE if k in settings}
+        goal = LearnMapping.Goal(
             source_domain=source_domain,
             target_domain=target_domain,
-            iterations=int(settings["iterations"]),
-            learning_rate=float(settings.get("learning_rate", math.nan)),
-            bias=float(settings.get("bias", math.nan)),
-            activation=settings.get("activation", ""),
-            parallel=int(settings.get("parallel", 0)),
             seed=seed,
+            overrides_yaml=yaml.safe_dump(overrides) if overrides else "",
         )
-        return self.caller.call(LearnMapping, self.service("mapper", "learn"), request, timeout_s=600).mapping
+        return self.caller.send_goal(LearnMapping, self.service("mapper", "learn"), goal).result().mapping
 
     def insert_case_base(self, cb: CaseBase) -> None:
         """Put an in-process case base into the case-base node (under its own name)."""

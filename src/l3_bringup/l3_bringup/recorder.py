@@ -7,8 +7,12 @@ serialisation, ``ros2msg`` schemas with nested definitions and fully qualified t
 an existing bag and stores the run configuration (settings, seeds, versions, git commit) in
 the bag's custom metadata.
 
-``Recorder`` is the ROS side: a node that subscribes (raw CDR, reliable) to every topic below
-the namespace as it appears, and hands each message to the writer with its receive time.
+``start_recorder`` is the ROS side: a node that subscribes (raw CDR) to every topic below the
+namespace as it appears, with the QoS its publishers offer (best-effort for the simulators'
+observer topics, transient-local for the latched ``status``, as rosbag2 adapts), and hands
+each message to the writer with its receive time. It leaves out an action's own topics
+(``<action>/_action/feedback`` and ``_action/status``: progress, not results; what a job did is
+on ``episode_stats``) and keeps the service event topics (``<service>/_service_event``).
 """
 
 from __future__ import annotations
@@ -140,18 +144,16 @@ def start_recorder(
     """
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.node import Node
-    from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
     from l3_common.lifecycle import spin_until_shutdown
 
-    qos = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
     prefix = "/" + namespace.strip("/") + "/"
     node = Node("l3_recorder", context=context, use_global_arguments=False)
     subscribed: dict[str, object] = {}
 
     def discover() -> None:
         for topic, types in node.get_topic_names_and_types():
-            if topic.startswith(prefix) and topic not in subscribed and types:
+            if topic.startswith(prefix) and topic not in subscribed and types and "/_action/" not in topic:
                 msgtype = types[0]
                 target = services_bag if "/srv/" in msgtype else bag
                 if target is None:
@@ -160,6 +162,7 @@ def start_recorder(
                 def on_message(data, topic=topic, msgtype=msgtype, target=target):
                     target.write(topic, msgtype, node.get_clock().now().nanoseconds, data)
 
+                qos = offered_qos(node.get_publishers_info_by_topic(topic))
                 subscribed[topic] = node.create_subscription(message_class(msgtype), topic, on_message, qos, raw=True)
 
     node.create_timer(period_s, discover)
@@ -179,6 +182,21 @@ def start_recorder(
 
     node.subscriptions_by_topic = subscribed
     return node, stop
+
+
+def offered_qos(publishers):
+    """A subscription QoS that matches every publisher in ``publishers`` (TopicEndpointInfo):
+    best-effort if any offers only that, transient-local if all offer it; keep-last 1000."""
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    best_effort = any(p.qos_profile.reliability == ReliabilityPolicy.BEST_EFFORT for p in publishers)
+    latched = bool(publishers) and all(p.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL for p in publishers)
+    return QoSProfile(
+        depth=1000,
+        history=HistoryPolicy.KEEP_LAST,
+        reliability=ReliabilityPolicy.BEST_EFFORT if best_effort else ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL if latched else DurabilityPolicy.VOLATILE,
+    )
 
 
 def message_class(msgtype: str):

@@ -17,48 +17,50 @@ Services (relative to the node's namespace):
 
 Topics: none.
 
-Parameters:
-    database (string, ""): SQLite file holding the case bases; "" keeps them in memory.
+Parameters (default_case_base, similarity and threshold take effect at the next request):
+    database (string, "", read-only): SQLite file holding the case bases; "" keeps them in
+        memory.
     data_directory (string, "data", read-only): the folder export and import read and write
         in (relative to the node's working directory; the first export makes it).
     default_case_base (string, ""): case base used when a request names none.
-    similarity (string, "manhattan"): default similarity (manhattan, euclidean, gaussian).
-    threshold (double, 0.1): default retrieval threshold (distance <=, or similarity >=).
+    similarity (string, "manhattan"): similarity of a query that names none (manhattan,
+        euclidean, gaussian).
+    threshold (double, 0.1, >= 0): retrieval threshold of a query without ``use_threshold``
+        (distance <=, or similarity >=).
     service_introspection (string, "off"): off | metadata | contents: publish each service's
         request/response events on <service>/_service_event (recorded to the bag).
 """
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 
 from l3_casebase.conversions import case_messages, cases_from_messages, info_message
 from l3_casebase.core import SIMILARITIES, CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
 from l3_common.arrays import rows
 from l3_common.lifecycle import spin_node
+from l3_common.parameters import Spec, declare
 from l3_common.paths import confined
 from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.srv import BuildCaseBase, CaseBaseFile, DescribeCaseBase, InsertCases, ListCases, QueryCases
+
+PARAMETERS = (
+    Spec("database", "", 'SQLite file of the case bases ("" = in memory)', read_only=True),
+    Spec("data_directory", "data", "folder export/import paths are confined to", read_only=True),
+    Spec("default_case_base", "", "case base used when a request names none"),
+    Spec("similarity", "manhattan", "similarity of a query that names none", choices=SIMILARITIES),
+    Spec("threshold", 0.1, "retrieval threshold of a query without use_threshold", low=0.0, high=1e12),
+)
 
 
 class CaseBaseNode(Node):
     def __init__(self, **kwargs):
         super().__init__("casebase", **kwargs)
-        self.declare_parameter("database", "")
-        self.declare_parameter(
-            "data_directory",
-            "data",
-            ParameterDescriptor(description="folder export/import paths are confined to", read_only=True),
-        )
+        declare(self, PARAMETERS)
         self.data_directory = Path(self.get_parameter("data_directory").value or "data")
-        self.declare_parameter("default_case_base", "")
-        self.declare_parameter("similarity", "manhattan")
-        self.declare_parameter("threshold", 0.1)
         database = self.get_parameter("database").value or ":memory:"
         self.store = CaseStore(database)
         self._cache: dict[str, CaseBase] = {}
@@ -140,7 +142,7 @@ class CaseBaseNode(Node):
         similarity = request.similarity or self.get_parameter("similarity").value
         if similarity not in SIMILARITIES:
             raise ValueError(f"unknown similarity {similarity!r}; expected one of {SIMILARITIES}")
-        threshold = request.threshold if not math.isnan(request.threshold) else self.get_parameter("threshold").value
+        threshold = request.threshold if request.use_threshold else self.get_parameter("threshold").value
         problems = rows(request.problems, int(request.dimension), "problems")
         projections = None
         if len(request.projection):

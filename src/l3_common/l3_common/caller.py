@@ -1,4 +1,5 @@
-"""Fast, bounded service calls: ``call_async`` plus a private executor's ``spin_once`` loop.
+"""Fast, bounded service calls and action goals: ``call_async``/``send_goal_async`` plus a
+private executor's ``spin_once`` loop.
 
 (``spin_until_future_complete`` costs ~13 ms per call with rclpy 7.1 here; this loop ~0.3 ms.)
 A ``ServiceCaller`` owns a node of its own, so it can be used from a worker thread or from
@@ -13,6 +14,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 
 from l3_common.service import PeerUnavailable, RemoteError
+from l3_msgs.msg import Status
 
 
 class PendingCall:
@@ -40,6 +42,38 @@ class PendingCall:
         return response
 
 
+class PendingGoal:
+    """An accepted action goal: ``result()`` spins until it ends, ``cancel()`` asks it to stop.
+
+    While waiting, ``feedback`` (if given) gets each feedback message; if the action server
+    leaves the graph for longer than ``lost_s`` the wait ends with ``PeerUnavailable``.
+    """
+
+    def __init__(self, caller: ServiceCaller, client, name: str, goal_handle, lost_s: float):
+        self._caller, self._client, self.name, self._handle, self._lost_s = caller, client, name, goal_handle, lost_s
+        self._result = goal_handle.get_result_async()
+
+    def cancel(self) -> None:
+        self._caller.spin_until(self._handle.cancel_goal_async(), self._lost_s, f"cancel of {self.name}")
+
+    def result(self, *, check: bool = True):
+        """The result message; with ``check``, raise RemoteError when its status is not OK."""
+        name = self.name
+        seen = time.monotonic()
+        while not self._result.done():
+            self._caller.executor.spin_once(timeout_sec=0.1)
+            now = time.monotonic()
+            if self._client.server_is_ready():
+                seen = now
+            elif now - seen > self._lost_s:
+                raise PeerUnavailable(f"action server {name} left the graph while its goal ran")
+        result = self._result.result().result
+        status = getattr(result, "status", None)
+        if check and status is not None and status.code != 0:
+            raise RemoteError(name, status)
+        return result
+
+
 class ServiceCaller:
     def __init__(self, name: str, *, namespace: str = "", context=None, timeout_s: float = 30.0):
         # use_global_arguments=False: a process-wide `-r __ns:=...` remap (ros2 run, launch) must
@@ -57,6 +91,7 @@ class ServiceCaller:
         self.executor.add_node(self.node)
         self.timeout_s = timeout_s
         self._clients: dict[str, object] = {}
+        self._action_clients: dict[str, object] = {}
         self._ready: set[str] = set()
 
     def client(self, srv_type, name: str):
@@ -85,7 +120,45 @@ class ServiceCaller:
         """Call and return the response; raise PeerUnavailable / RemoteError on failure."""
         return self.send(srv_type, name, request, timeout_s=timeout_s, check=check).result()
 
+    def spin_until(self, future, timeout_s: float, what: str):
+        """Spin until ``future`` is done and return its result; PeerUnavailable after ``timeout_s``."""
+        deadline = time.monotonic() + timeout_s
+        while not future.done():
+            if time.monotonic() > deadline:
+                raise PeerUnavailable(f"{what} got no answer within {timeout_s:.0f} s")
+            self.executor.spin_once(timeout_sec=0.1)
+        return future.result()
+
+    def _action_client(self, action_type, name: str):
+        from rclpy.action import ActionClient
+
+        if name not in self._action_clients:
+            self._action_clients[name] = ActionClient(self.node, action_type, name)
+        return self._action_clients[name]
+
+    def wait_for_action(self, action_type, name: str, timeout_s: float | None = None):
+        """Wait up to ``timeout_s`` for action server ``name``; return its client."""
+        client = self._action_client(action_type, name)
+        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
+        while not client.server_is_ready():
+            if time.monotonic() > deadline:
+                raise PeerUnavailable(f"action server {name} is not available")
+            self.executor.spin_once(timeout_sec=0.05)
+        return client
+
+    def send_goal(self, action_type, name: str, goal, *, feedback=None, timeout_s: float | None = None) -> PendingGoal:
+        """Send an action goal and wait until it is accepted; ``timeout_s`` bounds the wait for
+        the server and for its answers (the goal itself may run for as long as it takes)."""
+        timeout = self.timeout_s if timeout_s is None else timeout_s
+        client = self.wait_for_action(action_type, name, timeout)
+        handle = self.spin_until(client.send_goal_async(goal, feedback_callback=feedback), timeout, f"goal to {name}")
+        if not handle.accepted:
+            raise RemoteError(name, Status(code=Status.FAILED_PRECONDITION, message="goal rejected"))
+        return PendingGoal(self, client, name, handle, timeout)
+
     def destroy(self) -> None:
+        for client in self._action_clients.values():
+            client.destroy()
         self.executor.remove_node(self.node)
         self.node.destroy_node()
         self.executor.shutdown()

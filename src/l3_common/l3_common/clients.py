@@ -8,6 +8,7 @@ Both speak one batched request per call (N trials / N problems).
 
 from __future__ import annotations
 
+import contextlib
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -16,7 +17,8 @@ import yaml
 
 from l3_common.arrays import flat, int32s, rows
 from l3_common.caller import ServiceCaller
-from l3_msgs.srv import QueryCases, ResetDomain, StepDomain
+from l3_common.service import PeerUnavailable, RemoteError
+from l3_msgs.srv import QueryCases, ReleaseDomain, ResetDomain, StepDomain
 
 
 @dataclass(frozen=True)
@@ -34,7 +36,11 @@ class _Step:
 
 
 class SimClient:
-    """A simulator node (``<namespace>/reset``, ``<namespace>/step``) as a Domain."""
+    """A simulator node (``<namespace>/reset``, ``<namespace>/step``) as a Domain.
+
+    ``owner`` names this client in the simulator's lease (``reset`` takes it, ``release``
+    gives it up); by default the fully qualified name of the caller's node.
+    """
 
     def __init__(
         self,
@@ -44,8 +50,10 @@ class SimClient:
         num_trials: int,
         seed: int,
         options: dict | None = None,
+        owner: str | None = None,
     ):
         self.caller = caller
+        self.owner = caller.node.get_fully_qualified_name() if owner is None else owner
         self.prefix = namespace.rstrip("/") + "/" if namespace else ""
         self.name, self.num_trials, self.seed = domain, num_trials, seed
         self.options = options or {}
@@ -59,8 +67,10 @@ class SimClient:
 
     def reset(self, seed: int | None = None) -> _Reset:
         request = ResetDomain.Request(
+            owner=self.owner,
             domain=self.name,
             num_trials=self.num_trials,
+            reseed=True,
             seed=self.seed if seed is None else seed,
             options_yaml=yaml.safe_dump(self.options) if self.options else "",
         )
@@ -73,6 +83,13 @@ class SimClient:
         self._configured = True
         return _Reset(rows(response.states, self.dimension, "states", count=self.num_trials))
 
+    def release(self, timeout_s: float = 2.0) -> None:
+        """Give the simulator's lease up, for a cleanup path: a simulator that is gone, or whose
+        lease another owner took meanwhile, is left as it is."""
+        with contextlib.suppress(PeerUnavailable, RemoteError):
+            request = ReleaseDomain.Request(owner=self.owner)
+            self.caller.call(ReleaseDomain, self.prefix + "release", request, timeout_s=timeout_s)
+
     def step(self, actions: np.ndarray) -> _Step:
         return self.step_async(actions)()
 
@@ -80,7 +97,9 @@ class SimClient:
         """Send the step now; the returned callable waits for and checks its result."""
         if not self._configured:
             raise RuntimeError("SimClient.step before reset")
-        pending = self.caller.send(StepDomain, self.prefix + "step", StepDomain.Request(actions=int32s(actions)))
+        pending = self.caller.send(
+            StepDomain, self.prefix + "step", StepDomain.Request(owner=self.owner, actions=int32s(actions))
+        )
 
         def result() -> _Step:
             r = pending.result()
@@ -130,6 +149,7 @@ class CaseRetriever:
             dimension=states.shape[1],
             problems=flat(states),
             similarity=self.similarity,
+            use_threshold=True,
             threshold=self.threshold,
         )
         if self.projections is not None:

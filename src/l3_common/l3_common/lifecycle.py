@@ -60,18 +60,29 @@ def _ignore_stop_signals() -> None:
         signal.signal(sig, signal.SIG_IGN)
 
 
-def spin_node(node_class, args=None) -> None:
-    """Construct ``node_class()``, spin it until Ctrl-C/shutdown, then destroy and shut down."""
+def spin_node(node_class, args=None, *, threads: int = 1) -> None:
+    """Construct ``node_class()``, spin it until Ctrl-C/shutdown, then destroy and shut down.
+
+    ``threads`` > 1 spins a ``MultiThreadedExecutor`` with that many threads, for a node whose
+    long callbacks (an action's goal) must not stop its other callbacks.
+    """
     die_with_parent()
     rclpy.init(args=args)
-    node = None
+    node = executor = None
     try:
         node = node_class()
-        spin_until_shutdown(node)
+        if threads > 1:
+            from rclpy.executors import MultiThreadedExecutor
+
+            executor = MultiThreadedExecutor(num_threads=threads)
+            executor.add_node(node)
+        spin_until_shutdown(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # (a signal during construction)
     finally:
         _ignore_stop_signals()  # stopping already: a second Ctrl-C must not cut the teardown short
+        if executor is not None:
+            executor.shutdown(timeout_sec=5.0)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()

@@ -1,9 +1,10 @@
-"""Service callbacks that never crash their node.
+"""Service and action callbacks that never crash their node.
 
-``guarded(node, response_type)`` wraps a callback ``(request, response) -> response``: a
+``guarded(node, name)`` wraps a service callback ``(request, response) -> response``: a
 ``ValueError``/``TypeError`` becomes INVALID_ARGUMENT, ``KeyError``/``FileNotFoundError``
 NOT_FOUND, ``FileExistsError``/``RuntimeError`` FAILED_PRECONDITION, ``PeerUnavailable``
 UNAVAILABLE, anything else INTERNAL; the message names the problem and is logged.
+``failure_status`` is the same mapping for an action's result.
 """
 
 from __future__ import annotations
@@ -40,6 +41,19 @@ def _code_for(exc: BaseException) -> int:
     return Status.INTERNAL
 
 
+def failure_status(node, name: str, exc: Exception) -> Status:
+    """The Status for ``exc`` raised while serving ``name``, logged (with the traceback when
+    the failure is INTERNAL, i.e. not a documented error)."""
+    message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+    status = Status(code=_code_for(exc), message=f"{name}: {message}")
+    # (rclpy ties a severity to each logging call site: one call per level)
+    if status.code == Status.INTERNAL:
+        node.get_logger().error(f"{status.message}\n{traceback.format_exc()}")
+    else:
+        node.get_logger().warning(status.message)
+    return status
+
+
 def guarded(node, name: str):
     """Decorator for a service callback of ``node`` serving ``name``."""
 
@@ -49,13 +63,7 @@ def guarded(node, name: str):
             try:
                 return callback(request, response)  # (a response's default status is OK)
             except Exception as exc:
-                message = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
-                response.status = Status(code=_code_for(exc), message=f"{name}: {message}")
-                # (rclpy ties a severity to each logging call site: one call per level)
-                if response.status.code == Status.INTERNAL:
-                    node.get_logger().error(f"{response.status.message}\n{traceback.format_exc()}")
-                else:
-                    node.get_logger().warning(response.status.message)
+                response.status = failure_status(node, name, exc)
                 return response
 
         return serve
@@ -68,21 +76,36 @@ _RCLPY_SERVICE_PACKAGES = ("rcl_interfaces", "type_description_interfaces")
 
 
 def declare_service_introspection(node) -> str:
-    """Declare ``service_introspection`` and apply it to every service the node created.
+    """Declare ``service_introspection`` and apply it, now and on every later set, to each
+    service the node created.
 
     Jazzy service introspection: with ``metadata`` or ``contents`` each service publishes its
     request/response events on ``<service>/_service_event`` (``<pkg>/srv/<Srv>_Event``), which
-    the recorder writes to the bag like any topic. Call at the end of the node's ``__init__``.
+    the recorder writes to the bag like any topic; ``off`` stops them. Call at the end of the
+    node's ``__init__`` (after its services exist).
     """
+    from l3_common.parameters import Spec, declare
+
+    spec = Spec(
+        "service_introspection",
+        "off",
+        "publish each service's request/response events on <service>/_service_event",
+        choices=INTROSPECTION_MODES,
+    )
+    declare(node, [spec])
+    mode = node.get_parameter(spec.name).value
+    _configure_introspection(node, mode)
+    node.add_post_set_parameters_callback(
+        lambda params: [_configure_introspection(node, p.value) for p in params if p.name == spec.name]
+    )
+    return mode
+
+
+def _configure_introspection(node, mode: str) -> None:
     from rclpy.qos import qos_profile_services_default
     from rclpy.service_introspection import ServiceIntrospectionState
 
-    mode = node.declare_parameter("service_introspection", "off").value
-    if mode not in INTROSPECTION_MODES:
-        raise ValueError(f"service_introspection must be one of {INTROSPECTION_MODES}, got {mode!r}")
-    if mode != "off":
-        state = getattr(ServiceIntrospectionState, mode.upper())
-        for service in node.services:  # the node's own; rclpy's built-in ones stay as they are
-            if not service.srv_type.__module__.startswith(_RCLPY_SERVICE_PACKAGES):
-                service.configure_introspection(node.get_clock(), qos_profile_services_default, state)
-    return mode
+    state = getattr(ServiceIntrospectionState, mode.upper())
+    for service in node.services:  # the node's own; rclpy's built-in ones stay as they are
+        if not service.srv_type.__module__.startswith(_RCLPY_SERVICE_PACKAGES):
+            service.configure_introspection(node.get_clock(), qos_profile_services_default, state)

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import yaml
+
 from l3_common.arrays import flat
-from l3_mapper.core import ActionMapping
+from l3_mapper.core import ActionMapping, HebbianSettings
 from l3_msgs.msg import ActionMapping as ActionMappingMsg
 
 
@@ -17,4 +19,32 @@ def mapping_message(mapping: ActionMapping, source_domain: str, target_domain: s
         weights=flat(mapping.weights),
         bias=float(mapping.bias),
         iterations=int(mapping.iterations),
+    )
+
+
+_NUMBER, _INTEGER, _STRING = ((int, float), "a number"), ((int,), "an integer"), ((str,), "a string")
+OVERRIDABLE = {"learning_rate": _NUMBER, "bias": _NUMBER, "iterations": _INTEGER, "activation": _STRING,
+               "parallel": _INTEGER}  # fmt: skip
+
+
+def hebbian_settings(parameters: dict, overrides_yaml: str) -> HebbianSettings:
+    """The settings of one LearnMapping goal: the node's ``parameters`` with the goal's
+    ``overrides_yaml`` (a mapping of OVERRIDABLE keys) on top; errors name the key."""
+    overrides = yaml.safe_load(overrides_yaml) if overrides_yaml.strip() else {}
+    if not isinstance(overrides, dict):
+        raise ValueError(f"overrides_yaml must be a mapping of {', '.join(OVERRIDABLE)}; got {overrides_yaml!r}")
+    unknown = sorted(set(overrides) - set(OVERRIDABLE))
+    if unknown:
+        raise ValueError(f"overrides_yaml: unknown setting(s) {unknown}; expected some of {', '.join(OVERRIDABLE)}")
+    for key, value in overrides.items():
+        kinds, kind_name = OVERRIDABLE[key]
+        if isinstance(value, bool) or not isinstance(value, kinds):
+            raise ValueError(f"overrides_yaml: {key} must be {kind_name}, got {value!r}")
+    merged = {key: parameters[key] for key in OVERRIDABLE} | overrides
+    return HebbianSettings(
+        learning_rate=float(merged["learning_rate"]),
+        bias=float(merged["bias"]),
+        iterations=int(merged["iterations"]),
+        activation=merged["activation"],
+        parallel=int(merged["parallel"]),
     )

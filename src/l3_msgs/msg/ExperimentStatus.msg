@@ -3,7 +3,7 @@ std_msgs/Header header
 string experiment
 string algorithm
 string stage              # source | casebase | mapping | target | done
-string state              # idle | running | done | failed | cancelled
+string state              # idle | running | done | cancelled | stopped | failed
 uint64 episodes_done
 uint64 episodes_total
 string message

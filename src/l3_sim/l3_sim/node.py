@@ -1,14 +1,20 @@
 """Simulator node: N lockstep trials of one domain behind reset/step services.
 
 Services (relative to the node's namespace):
-    reset (l3_msgs/srv/ResetDomain): reset all trials; may switch domain, trial count, seed
-        and domain settings. Answers with names, bounds and the start states.
+    reset (l3_msgs/srv/ResetDomain): reset all trials and take the simulator's lease for the
+        request's ``owner``; may switch domain, trial count, seed and domain settings.
+        Answers with names, bounds and the start states.
     step (l3_msgs/srv/StepDomain): step every trial once (action -1 holds a trial); trials
-        whose episode ends are reset in the same call.
+        whose episode ends are reset in the same call. Only the lease holder may step.
+    release (l3_msgs/srv/ReleaseDomain): give the lease up (a finished job does).
+    A reset, step or release by another owner while the lease is live (used within
+    ``lease_timeout_s``) is refused with FAILED_PRECONDITION naming the holder.
 
-Topics (published, reliable, keep-last 100, for observers and the recorder):
+Topics (published for observers and the recorder, each only while someone subscribes):
     state (l3_msgs/msg/BatchState): states of all trials after every reset and step.
     action (l3_msgs/msg/BatchAction): the actions each step applied.
+QoS of every topic: best-effort, keep-last 10, so that no slow subscriber can hold up a
+lockstep tick (subscribe best-effort, e.g. ``qos_profile_sensor_data``, to receive them).
 
 Joint topics (advertised once a domain with joints, the humanoid, is loaded; same QoS):
     joint_states (sensor_msgs/msg/JointState): every trial's joint angles after every reset
@@ -16,12 +22,13 @@ Joint topics (advertised once a domain with joints, the humanoid, is loaded; sam
     torso_poses (geometry_msgs/msg/PoseArray): every trial's torso pose in the "world" frame
         (m, quaternion), for rviz or Foxglove.
 
-Parameters:
-    domain (string, "mountain_car_2d"): domain at start-up (see l3_sim.core.DOMAINS).
-    num_trials (int, 1): parallel trials.
-    seed (int, 0): seed of the per-trial start-state streams.
-    options_yaml (string, ""): domain settings, e.g. "{max_steps: 5000}".
-    publish_state (bool, true): publish the state/action topics (while anyone subscribes).
+Parameters (the read-only ones are start-up settings: ``reset`` switches them live):
+    domain (string, "mountain_car_2d", read-only): domain at start-up (l3_sim.core.DOMAINS).
+    num_trials (int, 1, read-only): parallel trials, 1..MAX_TRIALS (l3_common.limits).
+    seed (int, 0, read-only): seed of the per-trial start-state streams, >= 0.
+    options_yaml (string, "", read-only): domain settings, e.g. "{max_steps: 5000}".
+    publish_state (bool, true): publish the state/action/joint topics (while anyone subscribes).
+    lease_timeout_s (double, 30.0): idle time after which another owner may take the lease.
     service_introspection (string, "off"): off | metadata | contents: publish each service's
         request/response events on <service>/_service_event (recorded to the bag).
 """
@@ -36,36 +43,60 @@ from sensor_msgs.msg import JointState
 
 from l3_common.arrays import flat
 from l3_common.lifecycle import spin_node
+from l3_common.limits import MAX_TRIALS
+from l3_common.parameters import INT64_MAX, Spec, declare
 from l3_common.service import declare_service_introspection, guarded
 from l3_msgs.msg import BatchAction, BatchState
-from l3_msgs.srv import ResetDomain, StepDomain
+from l3_msgs.srv import ReleaseDomain, ResetDomain, StepDomain
 from l3_sim.conversions import action_message, joint_state_message, parse_options, state_message, torso_pose_message
-from l3_sim.core import make_domain
+from l3_sim.core import DOMAINS, make_domain
+from l3_sim.core.lease import Lease
 
-OBSERVER_QOS = QoSProfile(depth=100, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
+OBSERVER_QOS = QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.BEST_EFFORT)
+
+
+def _options_problem(text: str) -> str | None:
+    try:
+        parse_options(text)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+PARAMETERS = (
+    Spec("domain", "mountain_car_2d", "domain at start-up", read_only=True, choices=tuple(DOMAINS)),
+    Spec("num_trials", 1, "parallel trials at start-up", read_only=True, low=1, high=MAX_TRIALS),
+    Spec("seed", 0, "seed of the per-trial start-state streams", read_only=True, low=0, high=INT64_MAX),
+    Spec("options_yaml", "", "domain settings (YAML mapping)", read_only=True, check=_options_problem),
+    Spec("publish_state", True, "publish the state/action/joint topics while subscribed"),
+    Spec("lease_timeout_s", 30.0, "idle time after which another owner may take the lease (s)", low=0.0, high=86400.0),
+)
 
 
 class SimNode(Node):
     def __init__(self, **kwargs):
         super().__init__("sim", **kwargs)
-        self.declare_parameter("domain", "mountain_car_2d")
-        self.declare_parameter("num_trials", 1)
-        self.declare_parameter("seed", 0)
-        self.declare_parameter("options_yaml", "")
-        self.declare_parameter("publish_state", True)
+        declare(self, PARAMETERS)
         p = self.get_parameter
         self._options = parse_options(p("options_yaml").value)
         self.domain = make_domain(p("domain").value, p("num_trials").value, p("seed").value, **self._options)
         self._reset_counters()
-        self._publish = bool(p("publish_state").value)
+        self.lease = Lease(p("lease_timeout_s").value)
+        self.add_post_set_parameters_callback(self._on_parameters_set)
         self.state_pub = self.create_publisher(BatchState, "state", OBSERVER_QOS)
         self.action_pub = self.create_publisher(BatchAction, "action", OBSERVER_QOS)
         self.joint_pub = self.pose_pub = None
         self._offer_joint_topics()
         self.create_service(ResetDomain, "reset", guarded(self, "reset")(self._on_reset))
         self.create_service(StepDomain, "step", guarded(self, "step")(self._on_step))
+        self.create_service(ReleaseDomain, "release", guarded(self, "release")(self._on_release))
         self.get_logger().info(f"serving {self.domain.name} x {self.domain.num_trials} trials")
         declare_service_introspection(self)
+
+    def _on_parameters_set(self, parameters) -> None:
+        for param in parameters:
+            if param.name == "lease_timeout_s":
+                self.lease.timeout_s = param.value
 
     def _offer_joint_topics(self) -> None:
         """Advertise the joint topics once the domain has joints (optional domain methods)."""
@@ -79,10 +110,13 @@ class SimNode(Node):
         self._steps = np.zeros(n, dtype=np.int64)
 
     def _on_reset(self, request: ResetDomain.Request, response: ResetDomain.Response):
+        self.lease.take(request.owner)
         options = parse_options(request.options_yaml) if request.options_yaml else self._options
         name = request.domain or self.domain.name
         trials = int(request.num_trials) or self.domain.num_trials
-        seed = self.domain.seed if request.seed < 0 else int(request.seed)
+        if request.reseed and request.seed < 0:
+            raise ValueError(f"seed must be >= 0, got {request.seed}")
+        seed = int(request.seed) if request.reseed else self.domain.seed
         if (name, trials, options) != (self.domain.name, self.domain.num_trials, self._options):
             self.domain = make_domain(name, trials, seed, **options)  # raises on bad input, keeps the old one
             self._options = options
@@ -101,6 +135,7 @@ class SimNode(Node):
         return response
 
     def _on_step(self, request: StepDomain.Request, response: StepDomain.Response):
+        self.lease.use(request.owner)
         actions = np.asarray(request.actions, dtype=np.int64)
         result = self.domain.step(actions)
         moving = actions >= 0
@@ -108,7 +143,7 @@ class SimNode(Node):
         self._steps[moving] += 1
         self._steps[ended] = 0
         self._episodes[ended] += 1
-        if self._publish and self.action_pub.get_subscription_count():
+        if self._publishing() and self.action_pub.get_subscription_count():
             self.action_pub.publish(action_message(self.domain.name, actions, self.get_clock().now().to_msg()))
         self._emit(result.states)
         response.states = flat(result.states)
@@ -118,9 +153,16 @@ class SimNode(Node):
         response.truncated = np.asarray(result.truncated, dtype=bool).tolist()
         return response
 
+    def _on_release(self, request: ReleaseDomain.Request, response: ReleaseDomain.Response):
+        self.lease.release(request.owner)
+        return response
+
+    def _publishing(self) -> bool:
+        return bool(self.get_parameter("publish_state").value)
+
     def _emit(self, states: np.ndarray) -> None:
         # observers only: with nobody subscribed (a bare experiment) the per-step messages are skipped
-        if not self._publish:
+        if not self._publishing():
             return
         stamp = None
         if self.state_pub.get_subscription_count():
