@@ -55,6 +55,7 @@ TARGETS = {
     "mc3d_l3_steps_per_s": (">=", 1.5e6),
     "table2_wall_s": ("<=", 60.0),
     "graph_tick_ratio": (">=", 0.5),
+    "graph_recorder_tick_ratio": (">=", 0.95),  # issue 15: the recorder beside a lockstep run costs <= 5 %
     "mapping_100k_s": ("<=", 0.03),
     "peak_rss_mib": ("<", 1024.0),
     "case_query_p50_us_500": ("<=", 20.0),
@@ -213,15 +214,20 @@ def mapping_time(repeats: int = 5) -> dict:
 
 
 def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
-    """Graph tick rate (30 trials per tick) against the raw round-trip floor, service query latency.
+    """Graph tick rate (30 trials per tick) against the raw round-trip floor, the same run with
+    the recorder subscribed to every topic, and service query latency.
 
     The floor drifts with the machine's load (1.2-2.4 k round trips/s within minutes here), so
     floor and graph are measured in turns -- floor, graph, floor, ..., floor -- and each graph
     run is compared with the mean of the floors either side of it; the median ratio is reported.
+    Each round also runs the job with the recorder (a bag of every topic, in this process)
+    between two runs without it (a first run without it settles the machine after the floor);
+    the median over rounds of with / mean(without either side) is reported.
     """
     import rclpy
 
     from l3_bringup.graph import GraphClient, launch_graph
+    from l3_bringup.recorder import BagWriter, start_recorder
     from l3_casebase.conversions import case_messages
     from l3_msgs.srv import DescribeCaseBase, InsertCases, QueryCases
 
@@ -248,21 +254,45 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
             warm = replace(job, episodes=1, domain_options={**job.domain_options, "max_steps": 20})
             client.run_job("bench-warmup", "target", warm)  # the agent's JIT cache loads, peers connect
             job = replace(job, episodes=ticks_episodes, domain_options={**job.domain_options, "max_steps": max_steps})
+
+            def tick_rate(label: str) -> float:
+                result = client.run_job(label, "target", job)
+                ticks = int(np.asarray(result["curves"]["steps"]).sum(axis=1).max())
+                return ticks / result["learning_s"]  # the agent's own clock: no polling delay in it
+
+            def recorded_tick_rate(label: str) -> float:
+                bag = BagWriter(Path(logs) / f"bag-{label}", {})
+                recorder, stop = start_recorder("bench", bag)
+                wanted = {f"/bench/{t}" for t in ("target/state", "target/action", "agent/episode_stats")}
+                deadline = time.monotonic() + 20
+                while not wanted <= set(recorder.subscriptions_by_topic) and time.monotonic() < deadline:
+                    time.sleep(0.05)
+                try:
+                    return tick_rate(label)
+                finally:
+                    stop()
+
             floors = [floor()]
             for k in range(rounds):
-                result = client.run_job(f"bench-{k}", "target", job)
-                dt = result["learning_s"]  # the agent's own clock: no polling delay in it
+                rate = tick_rate(f"bench-{k}")
                 floors.append(floor())
-                ticks = int(np.asarray(result["curves"]["steps"]).sum(axis=1).max())
+                # the recorder run between two runs without it, right after each other (drift)
+                without = [tick_rate(f"bench-{k}-a"), tick_rate(f"bench-{k}-b")]
+                recorded = recorded_tick_rate(f"bench-rec-{k}")
+                without.append(tick_rate(f"bench-{k}-c"))
                 mean_floor = (floors[-2] + floors[-1]) / 2
-                out["rounds"].append({"ticks": ticks, "ticks_per_s": ticks / dt, "floor_roundtrips_per_s": mean_floor,
-                                      "ratio": ticks / dt / mean_floor})  # fmt: skip
-                log(f"graph round {k + 1}/{rounds}: {ticks / dt:.0f} ticks/s; floor {floors[-2]:.0f} before, "
+                beside = (without[1] + without[2]) / 2
+                out["rounds"].append({"ticks_per_s": rate, "floor_roundtrips_per_s": mean_floor,
+                                      "ratio": rate / mean_floor, "recorded_ticks_per_s": recorded,
+                                      "recorder_ratio": recorded / beside})  # fmt: skip
+                log(f"graph round {k + 1}/{rounds}: {rate:.0f} ticks/s; with the recorder {recorded:.0f} between "
+                    f"{without[1]:.0f} and {without[2]:.0f} without; floor {floors[-2]:.0f} before, "
                     f"{floors[-1]:.0f} after (round trips/s)")  # fmt: skip
             median = sorted(out["rounds"], key=lambda r: r["ratio"])[len(out["rounds"]) // 2]
             out.update(ticks_per_s=median["ticks_per_s"], floor_roundtrips_per_s=median["floor_roundtrips_per_s"],
                        tick_ratio=median["ratio"], trials_per_tick=int(job.trials), floors=floors,
-                       tick_ratio_spread=spread([r["ratio"] for r in out["rounds"]]))  # fmt: skip
+                       tick_ratio_spread=spread([r["ratio"] for r in out["rounds"]]),
+                       recorder_ratio_spread=spread([r["recorder_ratio"] for r in out["rounds"]]))  # fmt: skip
             rng = np.random.default_rng(0)
             problems = rng.uniform([-1.2, -0.07], [0.6, 0.07], (500, 2))
             cb = CaseBase("bench", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"), problems,
@@ -273,7 +303,7 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
             client.caller.call(InsertCases, client.service("casebase", "insert"), insert)
             query = QueryCases.Request(name="bench", dimension=4, problems=[-0.5, 0.0, -0.4, 0.01],
                                        projection=[0, 1, 2, 3], projection_width=2, similarity="manhattan",
-                                       threshold=0.1)  # fmt: skip
+                                       use_threshold=True, threshold=0.1)  # fmt: skip
             empty = DescribeCaseBase.Request(name="bench")
             calls_of = (("query", QueryCases, query, client.service("casebase", "query")),
                         ("empty", DescribeCaseBase, empty, client.service("casebase", "describe")))  # fmt: skip
@@ -503,6 +533,7 @@ def main(argv: list[str] | None = None) -> int:
         doc.update(graph_ticks_per_s=g["ticks_per_s"], graph_floor_roundtrips_per_s=g["floor_roundtrips_per_s"],
                    graph=g)  # fmt: skip
         doc["ratios"]["graph_tick_ratio"] = g["tick_ratio"]
+        doc["ratios"]["graph_recorder_tick_ratio"] = g["recorder_ratio_spread"]["median"]
         doc["ratios"]["service_query_over_empty"] = g["service_query_p50_us"] / g["service_empty_p50_us"]
     args.out.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
 
@@ -528,6 +559,8 @@ def main(argv: list[str] | None = None) -> int:
     if g:
         rows.append(("graph ticks/s over raw round trips/s", doc["ratios"]["graph_tick_ratio"],
                      g["tick_ratio_spread"], "graph_tick_ratio", (1.0, 2, "")))  # fmt: skip
+        rows.append(("graph ticks/s with the recorder over without it", doc["ratios"]["graph_recorder_tick_ratio"],
+                     g["recorder_ratio_spread"], "graph_recorder_tick_ratio", (1.0, 2, "")))  # fmt: skip
         rows.append(("case query over the service / empty call, p50", doc["ratios"]["service_query_over_empty"],
                      None, "service_query_over_empty", None))  # fmt: skip
     verdicts = [(text, value, sp, key, how, meets(key, value)) for text, value, sp, key, how in rows]

@@ -76,9 +76,9 @@ def test_bag_decodes_with_both_readers_and_counts_match_what_was_published(demo_
                 2,
                 1000,
             )  # contents: the request (agent's 2 trials, mapper's 1000 cars)
-    # (the action topic is best-effort, issue 15: the recorder may miss some, never invent any)
+    # (the action topic is best-effort and at most 50 a second, issue 15; every step is in the events)
     steps = events[f"{ns}/target/step/_service_event"] // 2
-    assert 0.95 * steps <= counts[f"{ns}/target/action"] <= steps
+    assert 0 < counts[f"{ns}/target/action"] <= steps
     assert events[f"{ns}/casebase/query/_service_event"] > 0  # L3-SARSA(λ)'s retrievals through the graph
     with next((demo_run / "bag_services").glob("*.mcap")).open("rb") as fh:
         schemas = {s.name for s in make_reader(fh).get_summary().schemas.values()}

@@ -55,3 +55,47 @@ def test_the_cli_repairs_next_to_the_bag_and_says_what_it_kept(tmp_path, capsys)
     assert (tmp_path / "bag-repaired" / "metadata.yaml").is_file()
     with pytest.raises(FileExistsError):  # a repair never overwrites
         main(["bag", "repair", str(tmp_path / "bag")])
+
+
+WRITER = """
+import sys, time
+from l3_bringup.recorder import BagWriter
+from l3_msgs.msg import Status
+from rclpy.serialization import serialize_message
+
+bag = BagWriter(sys.argv[1], {}, chunk_period_s=float(sys.argv[2]))
+start = time.time()
+k = 0
+while True:  # 200 small messages a second, stamped with the wall clock, until killed
+    now = time.time()
+    bag.write("/l3/status", "l3_msgs/msg/Status", int(now * 1e9), serialize_message(Status(code=k % 6)))
+    k += 1
+    if k == 50:
+        print("writing", flush=True)
+    time.sleep(0.005)
+"""
+
+
+def test_kill_9_of_a_writing_process_loses_at_most_the_last_chunk_period(tmp_path):
+    """Issue 16: a bag whose writer is killed is readable up to its last closed chunk, and
+    chunks close every chunk_period_s (1 s), not only at 1 MiB (hours of small messages)."""
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from l3_bringup.bags import iter_messages
+
+    proc = subprocess.Popen([sys.executable, "-c", WRITER, str(tmp_path / "bag"), "1.0"], stdout=subprocess.PIPE,
+                            text=True)  # fmt: skip
+    assert proc.stdout.readline().strip() == "writing"
+    time.sleep(3.5)
+    killed_ns = time.time_ns()
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert not (tmp_path / "bag" / "metadata.yaml").exists()  # as a crash leaves it
+    result = repair(tmp_path / "bag", tmp_path / "fixed")
+    stamps = [t for _, _, t, _ in iter_messages(tmp_path / "fixed")]
+    assert len(stamps) >= 400  # 3.5 s at 200 messages a second, less the open chunk
+    assert (killed_ns - stamps[-1]) / 1e9 <= 1.2  # at most chunk_period_s lost (plus scheduling slack)
+    assert result.counts["/l3/status"] == len(stamps)

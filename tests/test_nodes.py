@@ -59,7 +59,7 @@ def test_sim_serves_the_humanoid_and_publishes_its_joints_and_torso_poses(graph,
     from l3_sim.core import make_domain
     from l3_sim.node import SimNode
 
-    graph.add(SimNode, "hum", {"domain": "humanoid", "num_trials": 2, "seed": 4})
+    graph.add(SimNode, "hum", {"domain": "humanoid", "num_trials": 2, "seed": 4, "observer_rate_hz": 0.0})
     listener = rclpy.create_node("viewer", context=ros_context)
     joints, poses = [], []
     # (a viewer of observer topics subscribes best-effort, the QoS they are offered with)

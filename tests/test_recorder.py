@@ -16,7 +16,7 @@ def test_bag_round_trip(graph, caller, ros_context, tmp_path):
     from l3_bringup.recorder import BagWriter, start_recorder
     from l3_sim.node import SimNode
 
-    graph.add(SimNode, "/rec/source", {"domain": "mountain_car_3d", "num_trials": 3})
+    graph.add(SimNode, "/rec/source", {"domain": "mountain_car_3d", "num_trials": 3, "observer_rate_hz": 0.0})
     graph.spin()
     bag = BagWriter(tmp_path / "bag", {"run": "test"})
     node, stop = start_recorder("rec", bag, context=ros_context)

@@ -126,3 +126,32 @@ def test_walls_none_keeps_pushing_into_the_wall_as_the_float32_c_code():
     assert x == -1.2 and v < 0  # pinned at the wall, velocity not zeroed
     r = env.step(np.array([1]))
     assert r.final_states[0][0] == -1.2 and r.final_states[0][1] > v  # gravity slowly turns it
+
+
+def test_lease_one_owner_at_a_time_freed_by_release_or_idleness():
+    from l3_sim.core.lease import Lease
+
+    now = [100.0]
+    lease = Lease(timeout_s=30.0, clock=lambda: now[0])
+    lease.use("anyone")  # nobody holds it: a step is allowed and takes nothing
+    assert lease.holder is None
+    lease.take("agent")
+    lease.take("agent")  # the holder may reset again
+    now[0] += 29.0
+    with pytest.raises(RuntimeError, match=r"leased to 'agent' \(last used 29.0 s ago"):
+        lease.take("mapper")
+    for act in (lease.use, lease.release):
+        with pytest.raises(RuntimeError, match="leased to 'agent'"):
+            act("mapper")
+    lease.use("agent")  # using it keeps it
+    now[0] += 29.0
+    with pytest.raises(RuntimeError):
+        lease.take("mapper")
+    now[0] += 1.5  # idle 30.5 s > 30: another owner may take it; the old one may no longer step
+    lease.take("mapper")
+    with pytest.raises(RuntimeError, match="leased to 'mapper'"):
+        lease.use("agent")
+    lease.release("mapper")
+    lease.release("mapper")  # releasing a free lease is a no-op
+    lease.take("agent")
+    assert lease.holder == "agent"

@@ -20,6 +20,7 @@ from __future__ import annotations
 import importlib
 import re
 import threading
+import time
 from pathlib import Path
 
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
@@ -61,8 +62,23 @@ def _renamed(value, old: str, new: str):
 
 
 class BagWriter:
+    """A rosbag2 MCAP bag being written; thread-safe.
+
+    Crash safety: rosbags' MCAP writer closes a chunk at 1 MiB; this one also closes it once
+    ``chunk_period_s`` has passed since the last (at a write, or at ``flush_due`` from a timer)
+    and flushes the file, so after a ``kill -9`` everything but the last ``chunk_period_s`` is
+    on disk in complete chunks (``l3 bag repair`` rebuilds the summary and metadata.yaml).
+    (It reaches rosbags 0.11's ``McapWriter.close_chunk``: the version is pinned.)
+    """
+
     def __init__(
-        self, path: str | Path, metadata: dict[str, str] | None = None, typestore=None, *, compress: bool = True
+        self,
+        path: str | Path,
+        metadata: dict[str, str] | None = None,
+        typestore=None,
+        *,
+        compress: bool = True,
+        chunk_period_s: float = 1.0,
     ):
         self.path = Path(path)
         if self.path.exists():
@@ -77,6 +93,8 @@ class BagWriter:
         self._connections: dict[str, object] = {}
         self.counts: dict[str, int] = {}
         self._lock = threading.Lock()
+        self.chunk_period_s = chunk_period_s
+        self._chunk_started = time.monotonic()
 
     def write(self, topic: str, msgtype: str, timestamp_ns: int, data: bytes) -> None:
         with self._lock:
@@ -87,6 +105,22 @@ class BagWriter:
                 self.counts[topic] = 0
             self._writer.write(conn, timestamp_ns, data)
             self.counts[topic] += 1
+            self._close_chunk_if_due()
+
+    def flush_due(self) -> None:
+        """Close and flush the open chunk if ``chunk_period_s`` has passed (the recorder's timer)."""
+        with self._lock:
+            self._close_chunk_if_due()
+
+    def _close_chunk_if_due(self) -> None:
+        now = time.monotonic()
+        if now - self._chunk_started < self.chunk_period_s:
+            return
+        self._chunk_started = now
+        storage = self._writer.storage
+        if storage is not None and storage.chunk.bio.tell():
+            storage.close_chunk()
+            storage.bio.flush()
 
     def _definition(self, msgtype: str) -> dict:
         """How rosbags learns a type: the type store, or for a service event type (which rosbags
@@ -120,7 +154,6 @@ def run_metadata(settings_yaml: str) -> dict[str, str]:
 
 def wait_until_quiet(bag: BagWriter, quiet_s: float = 0.5, timeout_s: float = 30.0) -> None:
     """Return once no message arrived for ``quiet_s`` (the tail of the run is in the bag)."""
-    import time
 
     deadline = time.monotonic() + timeout_s
     last = dict(bag.counts)
@@ -148,7 +181,9 @@ def start_recorder(
     from l3_common.lifecycle import spin_until_shutdown
 
     prefix = "/" + namespace.strip("/") + "/"
-    node = Node("l3_recorder", context=context, use_global_arguments=False)
+    # (no parameter services, no rosout: a small wait set, so the recorder costs little CPU beside a run)
+    node = Node("l3_recorder", context=context, use_global_arguments=False, start_parameter_services=False,
+                enable_rosout=False)  # fmt: skip
     subscribed: dict[str, object] = {}
 
     def discover() -> None:
@@ -165,7 +200,17 @@ def start_recorder(
                 qos = offered_qos(node.get_publishers_info_by_topic(topic))
                 subscribed[topic] = node.create_subscription(message_class(msgtype), topic, on_message, qos, raw=True)
 
-    node.create_timer(period_s, discover)
+    ticks = [0]
+
+    def tick() -> None:  # flush every period; look for new topics every 5 periods (a graph query)
+        if ticks[0] % 5 == 0:
+            discover()
+        ticks[0] += 1
+        for target in (bag, services_bag):
+            if target is not None:
+                target.flush_due()
+
+    node.create_timer(period_s, tick)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
     # (a SIGINT/SIGTERM shuts the context down under the spin: the recorder stops, quietly)

@@ -65,11 +65,16 @@ class Spec:
         if self.choices is not None and value not in self.choices:
             return f"{self.name} must be one of {', '.join(self.choices)}; got {value!r}"
         if self.low is not None and self.high is not None:
-            values = value if isinstance(value, (list, tuple)) else [value]
+            values = value if _is_array(value) else [value]
             for v in values:
                 if not self.low <= v <= self.high:
                     return f"{self.name} must lie in {self.low}..{self.high}, got {v}"
         return self.check(value) if self.check is not None else None
+
+
+def _is_array(value: Any) -> bool:
+    """An array parameter value (rclpy gives a list, or an ``array.array`` for numbers)."""
+    return not isinstance(value, (str, bytes)) and hasattr(value, "__len__")
 
 
 def declare(node, specs: Sequence[Spec]) -> None:
@@ -79,7 +84,10 @@ def declare(node, specs: Sequence[Spec]) -> None:
     def validate(parameters: list[Parameter]) -> SetParametersResult:
         for p in parameters:
             spec = by_name.get(p.name)
-            reason = spec.problem(p.value) if spec is not None and p.type_ != Parameter.Type.NOT_SET else None
+            try:
+                reason = spec.problem(p.value) if spec is not None and p.type_ != Parameter.Type.NOT_SET else None
+            except Exception as exc:  # a check that cannot judge the value refuses it (never breaks the service)
+                reason = f"{p.name}: {exc}"
             if reason:
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)

@@ -15,6 +15,9 @@ Topics (published for observers and the recorder, each only while someone subscr
     action (l3_msgs/msg/BatchAction): the actions each step applied.
 QoS of every topic: best-effort, keep-last 10, so that no slow subscriber can hold up a
 lockstep tick (subscribe best-effort, e.g. ``qos_profile_sensor_data``, to receive them).
+They are published off the control path: a ``step`` or ``reset`` keeps a copy of what it
+observed and answers; the messages are built and published right after the answer is sent
+(a guard condition on the same executor), while the controller works on its next decision.
 
 Joint topics (advertised once a domain with joints, the humanoid, is loaded; same QoS):
     joint_states (sensor_msgs/msg/JointState): every trial's joint angles after every reset
@@ -28,12 +31,18 @@ Parameters (the read-only ones are start-up settings: ``reset`` switches them li
     seed (int, 0, read-only): seed of the per-trial start-state streams, >= 0.
     options_yaml (string, "", read-only): domain settings, e.g. "{max_steps: 5000}".
     publish_state (bool, true): publish the state/action/joint topics (while anyone subscribes).
+    observer_rate_hz (double, 20.0): at most this many messages per observer topic and second
+        (the first reset or step after each period); 0 publishes every reset and step. (A
+        Python subscriber of every tick costs a 2-core machine about half its tick rate: every
+        step's request and response are in the service introspection events when those are on.)
     lease_timeout_s (double, 30.0): idle time after which another owner may take the lease.
     service_introspection (string, "off"): off | metadata | contents: publish each service's
         request/response events on <service>/_service_event (recorded to the bag).
 """
 
 from __future__ import annotations
+
+import time
 
 import numpy as np
 from geometry_msgs.msg import PoseArray
@@ -69,6 +78,13 @@ PARAMETERS = (
     Spec("seed", 0, "seed of the per-trial start-state streams", read_only=True, low=0, high=INT64_MAX),
     Spec("options_yaml", "", "domain settings (YAML mapping)", read_only=True, check=_options_problem),
     Spec("publish_state", True, "publish the state/action/joint topics while subscribed"),
+    Spec(
+        "observer_rate_hz",
+        50.0,
+        "at most this many observer messages per topic and second (0: every reset and step)",
+        low=0.0,
+        high=1e6,
+    ),
     Spec("lease_timeout_s", 30.0, "idle time after which another owner may take the lease (s)", low=0.0, high=86400.0),
 )
 
@@ -87,6 +103,9 @@ class SimNode(Node):
         self.action_pub = self.create_publisher(BatchAction, "action", OBSERVER_QOS)
         self.joint_pub = self.pose_pub = None
         self._offer_joint_topics()
+        self._observed: list[tuple] = []
+        self._last_observed = 0.0
+        self._publish_observed = self.create_guard_condition(self._publish)
         self.create_service(ResetDomain, "reset", guarded(self, "reset")(self._on_reset))
         self.create_service(StepDomain, "step", guarded(self, "step")(self._on_step))
         self.create_service(ReleaseDomain, "release", guarded(self, "release")(self._on_release))
@@ -123,7 +142,7 @@ class SimNode(Node):
             self._offer_joint_topics()
         states = self.domain.reset(seed).states
         self._reset_counters()
-        self._emit(states)
+        self._observe(states, None)
         response.domain = self.domain.name
         response.num_trials = self.domain.num_trials
         response.dimension = len(self.domain.state_names)
@@ -143,9 +162,7 @@ class SimNode(Node):
         self._steps[moving] += 1
         self._steps[ended] = 0
         self._episodes[ended] += 1
-        if self._publishing() and self.action_pub.get_subscription_count():
-            self.action_pub.publish(action_message(self.domain.name, actions, self.get_clock().now().to_msg()))
-        self._emit(result.states)
+        self._observe(result.states, actions)
         response.states = flat(result.states)
         response.final_states = flat(result.final_states)
         response.rewards = flat(result.rewards)
@@ -160,23 +177,37 @@ class SimNode(Node):
     def _publishing(self) -> bool:
         return bool(self.get_parameter("publish_state").value)
 
-    def _emit(self, states: np.ndarray) -> None:
-        # observers only: with nobody subscribed (a bare experiment) the per-step messages are skipped
-        if not self._publishing():
+    def _observe(self, states: np.ndarray, actions: np.ndarray | None) -> None:
+        """Keep what observers get of this reset (``actions`` None) or step, to publish after the
+        answer: every one, or with ``observer_rate_hz`` > 0 the first after each period."""
+        if not self._publishing():  # (with nobody subscribed the messages are skipped anyway)
             return
-        stamp = None
-        if self.state_pub.get_subscription_count():
-            stamp = self.get_clock().now().to_msg()
-            self.state_pub.publish(state_message(self.domain, states, self._episodes, self._steps, stamp))
-        # optional domain methods (l3_sim.core.humanoid): joints and torso poses for viewers
-        if not hasattr(self.domain, "joint_positions"):
+        rate, now = self.get_parameter("observer_rate_hz").value, time.monotonic()
+        if rate > 0 and now - self._last_observed < 1.0 / rate:
             return
-        if self.joint_pub.get_subscription_count():
-            stamp = stamp or self.get_clock().now().to_msg()
-            self.joint_pub.publish(joint_state_message(self.domain.joint_names, self.domain.joint_positions(), stamp))
-        if self.pose_pub.get_subscription_count():
-            stamp = stamp or self.get_clock().now().to_msg()
-            self.pose_pub.publish(torso_pose_message(self.domain.torso_poses(), stamp))
+        self._last_observed = now
+        joints = poses = None
+        if self.joint_pub is not None and self.joint_pub.get_subscription_count():
+            joints = self.domain.joint_positions()
+        if self.pose_pub is not None and self.pose_pub.get_subscription_count():
+            poses = self.domain.torso_poses()
+        stamp = self.get_clock().now().to_msg()
+        self._observed.append((stamp, np.array(states), self._episodes.copy(), self._steps.copy(), actions, joints,
+                               poses))  # fmt: skip
+        self._publish_observed.trigger()
+
+    def _publish(self) -> None:
+        """Build and publish the observed messages (the guard condition's callback)."""
+        observed, self._observed = self._observed, []
+        for stamp, states, episodes, steps, actions, joints, poses in observed:
+            if actions is not None and self.action_pub.get_subscription_count():
+                self.action_pub.publish(action_message(self.domain.name, actions, stamp))
+            if self.state_pub.get_subscription_count():
+                self.state_pub.publish(state_message(self.domain, states, episodes, steps, stamp))
+            if joints is not None:
+                self.joint_pub.publish(joint_state_message(self.domain.joint_names, joints, stamp))
+            if poses is not None:
+                self.pose_pub.publish(torso_pose_message(poses, stamp))
 
 
 def main(args=None) -> None:
