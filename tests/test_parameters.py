@@ -72,6 +72,8 @@ AGENT = {
     "casebase": ("cb", "9cb", "not a valid namespace"),
     "mapper": ("/x/mapper", "//", "not a valid namespace"),
     "call_timeout_s": (5.0, 0.0, "range"),
+    "retrieval_timeout_s": (0.5, math.inf, "range"),
+    "peer_retry_s": (1.0, 0.0, "range"),
     "progress_period_s": (0.5, -2.0, "range"),
     "controller_timeout_s": (2.0, 0.1, "range"),
     "service_introspection": ("metadata", 1, "type"),

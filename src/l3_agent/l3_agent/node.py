@@ -36,6 +36,10 @@ Parameters (at the next job; progress_period_s and controller_timeout_s at once)
     casebase (string, "casebase"): namespace of the case-base node.
     mapper (string, "mapper"): namespace of the mapper node.
     call_timeout_s (double, 30.0): how long a peer may take to answer one call (s).
+    retrieval_timeout_s (double, 2.0): a case query (or the mapper's table) unanswered this long
+        counts its node as gone: the job goes on as plain RL (no case matches, as in the paper)
+        and tries it again every peer_retry_s; logged once, on the status topic, in the result.
+    peer_retry_s (double, 2.0): how often a gone case base or mapper is tried again (s).
     progress_period_s (double, 1.0): period of the feedback and status messages (s).
     controller_timeout_s (double, 10.0): a job stops when its controller was off the graph for
         this long (s).
@@ -58,7 +62,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 from l3_agent.conversions import build_request, parse_start, stats_message
 from l3_agent.core.job import LearningJob, execute
 from l3_common.caller import ServiceCaller, graph_namespace
-from l3_common.clients import CaseRetriever, SimClient
+from l3_common.clients import CaseRetriever, ResilientCases, SimClient
 from l3_common.lifecycle import spin_node
 from l3_common.parameters import Spec, declare, namespace_name
 from l3_common.service import declare_service_introspection, failure_status
@@ -83,7 +87,19 @@ PARAMETERS = (
     Spec("call_timeout_s", 30.0, "how long a peer may take to answer one call (s)", low=0.01, high=3600.0),
     Spec("progress_period_s", 1.0, "period of the feedback and status messages (s)", low=0.01, high=3600.0),
     Spec(
-        "controller_timeout_s", 10.0, "a job stops when no run_job client was seen this long (s)", low=0.5, high=86400.0
+        "retrieval_timeout_s",
+        2.0,
+        "a case query unanswered this long: the case base is gone (s)",
+        low=0.01,
+        high=3600.0,
+    ),
+    Spec("peer_retry_s", 2.0, "how often a gone case base or mapper is tried again (s)", low=0.01, high=3600.0),
+    Spec(
+        "controller_timeout_s",
+        10.0,
+        "a job stops when its controller was off the graph this long (s)",
+        low=0.5,
+        high=86400.0,
     ),
 )
 
@@ -227,21 +243,10 @@ class AgentNode(Node):
         env = SimClient(caller, sim, job.domain, job.trials, job.seed, job.domain_options)
         try:
             retriever = mapping = None
+            outages: list[dict] = []
             if job.heuristic.type == "cases":
-                h = job.heuristic
-                if h.mapping is not None:
-                    mapping = np.asarray(h.mapping)
-                else:
-                    table = caller.call(GetMappingTable, self._peer("mapper", "get_table"), GetMappingTable.Request())
-                    mapping = np.asarray(table.mapping.target_to_source)
-                retriever = CaseRetriever(
-                    caller,
-                    self._peer("casebase", "query"),
-                    h.case_base,
-                    similarity=h.similarity,
-                    threshold=h.threshold,
-                    projections=None if h.projections is None else np.asarray(h.projections),
-                )
+                retriever = self._resilient_cases(caller, job, env, outages)
+                mapping = retriever.mapping
             started = time.perf_counter()
             result = execute(
                 job,
@@ -263,11 +268,58 @@ class AgentNode(Node):
                 "learning_s": learning_s,
                 "case_bases": built,
                 "mapping": None if mapping is None else [int(v) for v in mapping],
+                "peer_outages": outages,
             }
         finally:
             if self.context.ok():  # (a stop signal shut the context down under the job: nothing to tell)
                 env.release()
                 caller.destroy()
+
+    def _resilient_cases(
+        self, caller: ServiceCaller, job: LearningJob, env: SimClient, outages: list
+    ) -> ResilientCases:
+        """The job's case retrieval, going on as plain RL while the case base or mapper is gone
+        (each outage is logged, put on the status topic and listed in the result)."""
+        h = job.heuristic
+        p = self.get_parameter
+        retriever = CaseRetriever(
+            caller,
+            self._peer("casebase", "query"),
+            h.case_base,
+            similarity=h.similarity,
+            threshold=h.threshold,
+            projections=None if h.projections is None else np.asarray(h.projections),
+        )
+
+        def fetch_mapping() -> np.ndarray:
+            request = GetMappingTable.Request()
+            table = caller.call(GetMappingTable, self._peer("mapper", "get_table"), request,
+                                timeout_s=p("retrieval_timeout_s").value)  # fmt: skip
+            return np.asarray(table.mapping.target_to_source)
+
+        def on_change(peer: str, up: bool, reason: str) -> None:
+            done = self._progress.done
+            if up:
+                outages[-1]["back_at_episodes_done"] = done
+                self._message = f"{peer} answers again at {done} episodes: cases are used again"
+                self.get_logger().info(f"job {self._label}: {self._message}")
+            else:
+                outages.append({"peer": peer, "reason": reason, "down_at_episodes_done": done})
+                self._message = f"{peer} gone at {done} episodes ({reason}): plain RL until it answers"
+                self.get_logger().warning(f"job {self._label}: {self._message}")
+            self._publish_status(force=True)
+
+        if h.mapping is None:
+            env.reset()  # (the action names; the job's own reset restarts the same streams)
+        return ResilientCases(
+            retriever,
+            None if h.mapping is None else np.asarray(h.mapping),
+            fetch_mapping,
+            len(h.mapping) if h.mapping is not None else len(env.action_names),
+            timeout_s=p("retrieval_timeout_s").value,
+            retry_s=p("peer_retry_s").value,
+            on_change=on_change,
+        )
 
     def _on_episodes(self, batch, goal_handle) -> None:
         self.stats_pub.publish(stats_message(batch, self._experiment, self._label, self.get_clock().now().to_msg()))

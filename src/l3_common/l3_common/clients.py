@@ -3,12 +3,14 @@
 ``SimClient`` implements the ``l3_sim.core.domain`` interface (reset/step, names, bounds), and
 ``step_async``, with which the lockstep runner overlaps its weight updates with the remote step;
 ``CaseRetriever`` is a callable returning a retrieval like ``l3_casebase.core.retrieve``.
-Both speak one batched request per call (N trials / N problems).
+Both speak one batched request per call (N trials / N problems). ``ResilientCases`` wraps a
+retriever (and the mapper's table) so that a job goes on as plain RL while either is gone.
 """
 
 from __future__ import annotations
 
 import contextlib
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -142,7 +144,8 @@ class CaseRetriever:
         self.similarity, self.threshold = similarity, float(threshold)
         self.projections = None if projections is None else np.asarray(projections, dtype=np.int64)
 
-    def __call__(self, states: np.ndarray) -> RemoteRetrieval:
+    def __call__(self, states: np.ndarray, timeout_s: float | None = None) -> RemoteRetrieval:
+        """The most similar case per state; ``timeout_s`` (default: the caller's) bounds the wait."""
         states = np.asarray(states, dtype=np.float64)
         request = QueryCases.Request(
             name=self.case_base,
@@ -155,7 +158,7 @@ class CaseRetriever:
         if self.projections is not None:
             request.projection = [int(v) for v in self.projections.ravel()]
             request.projection_width = int(self.projections.shape[1])
-        r = self.caller.call(QueryCases, self.service, request)
+        r = self.caller.call(QueryCases, self.service, request, timeout_s=timeout_s)
         index = np.asarray(r.case_index, dtype=np.int64)
         return RemoteRetrieval(
             index >= 0,
@@ -165,3 +168,94 @@ class CaseRetriever:
             np.asarray(r.score),
             np.asarray(r.projection_index, dtype=np.int64),
         )
+
+
+def no_cases(n: int) -> RemoteRetrieval:
+    """A retrieval in which none of ``n`` problems matched a case."""
+    none = np.full(n, -1, dtype=np.int64)
+    return RemoteRetrieval(np.zeros(n, dtype=bool), none, none.copy(), np.zeros(n), np.zeros(n), none.copy())
+
+
+class ResilientCases:
+    """Case retrieval for a job that must go on when its case base or mapper goes away.
+
+    While the case base does not answer (a query gets no answer within ``timeout_s``; the
+    first query may take the caller's own timeout: the case base loads and indexes its cases
+    then) or the mapping is not known yet (``fetch_mapping`` raised ``PeerUnavailable``),
+    every problem gets "no case": CB-HARL is then plain RL, as the paper's learner is where no
+    case matches. Every ``retry_s`` the missing peer is tried again (the query only once its
+    service is back on the graph); ``on_change(peer, up, reason)`` is told when one goes away
+    and when it is back. ``mapping`` is the int64 array the case heuristic reads (Eq. 12's
+    target -> source actions): filled in place once fetched.
+    """
+
+    def __init__(
+        self,
+        retriever: CaseRetriever,
+        mapping: np.ndarray | None,
+        fetch_mapping: Callable[[], np.ndarray],
+        num_target_actions: int,
+        *,
+        timeout_s: float,
+        retry_s: float,
+        on_change: Callable[[str, bool, str], None],
+        clock: Callable[[], float] = time.monotonic,
+    ):
+        self.timeout_s, self._answered = timeout_s, False
+        self.retriever, self.fetch_mapping, self.retry_s, self.on_change = retriever, fetch_mapping, retry_s, on_change
+        self._clock = clock
+        self.mapping = np.zeros(num_target_actions, dtype=np.int64)
+        self.mapping_known = mapping is not None
+        if mapping is not None:
+            self.mapping[:] = mapping
+        self._down: dict[str, float] = {}  # peer -> when to try it again
+        if not self.mapping_known:
+            self._try_mapping()
+
+    def _failed(self, peer: str, exc: Exception) -> None:
+        if peer not in self._down:
+            self.on_change(peer, False, str(exc))
+        self._down[peer] = self._clock() + self.retry_s
+
+    def _back(self, peer: str) -> None:
+        if self._down.pop(peer, None) is not None:
+            self.on_change(peer, True, "")
+
+    def _due(self, peer: str) -> bool:
+        return self._clock() >= self._down.get(peer, 0.0)
+
+    def _try_mapping(self) -> None:
+        try:
+            self.mapping[:] = self.fetch_mapping()
+        except PeerUnavailable as exc:
+            self._failed("mapper", exc)
+            return
+        except RemoteError:  # a mapper that came back without a mapping: wait for one
+            if "mapper" not in self._down:
+                raise  # (at the start, "no mapping learned" fails the job: nothing to wait for)
+            self._down["mapper"] = self._clock() + self.retry_s
+            return
+        self.mapping_known = True
+        self._back("mapper")
+
+    def __call__(self, states: np.ndarray) -> RemoteRetrieval:
+        if not self.mapping_known:
+            if self._due("mapper"):
+                self._try_mapping()
+            if not self.mapping_known:
+                return no_cases(len(states))
+        if "casebase" in self._down:
+            if not self._due("casebase"):
+                return no_cases(len(states))
+            client = self.retriever.caller.client(QueryCases, self.retriever.service)
+            if not client.service_is_ready():
+                self._down["casebase"] = self._clock() + self.retry_s
+                return no_cases(len(states))
+        try:
+            found = self.retriever(states, self.timeout_s if self._answered else None)
+        except PeerUnavailable as exc:
+            self._failed("casebase", exc)
+            return no_cases(len(states))
+        self._answered = True
+        self._back("casebase")
+        return found
