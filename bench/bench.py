@@ -468,8 +468,22 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--quick", action="store_true", help="100 target episodes, fewer repeats")
     parser.add_argument("--no-graph", action="store_true", help="skip the ROS graph figures")
+    parser.add_argument(
+        "--graph-only", action="store_true", help="only the ROS graph figures, printed; nothing written"
+    )
     parser.add_argument("--out", type=Path, default=HERE / "latest.json")
     args = parser.parse_args(argv)
+    if args.graph_only:
+        g = graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
+        for key, value, sp in (("graph_tick_ratio", g["tick_ratio"], g["tick_ratio_spread"]),
+                               ("graph_recorder_tick_ratio", g["recorder_ratio_spread"]["median"],
+                                g["recorder_ratio_spread"])):  # fmt: skip
+            op, target = TARGETS[key]
+            verdict = "met" if meets(key, value) else "missed"
+            print(
+                f"{key}: {value:.2f} (best {sp['best']:.2f}, worst {sp['worst']:.2f}); target {op} {target} ({verdict})"
+            )
+        return 0
     episodes = 100 if args.quick else 1000
     sizes = [500, 10_000, 100_000] if args.quick else [500, 10_000, 100_000, 1_000_000]
 

@@ -71,3 +71,22 @@ def test_each_section_sets_declared_parameters_of_the_node_it_names(experiment, 
                 assert node.get_parameter(name).value == value, f"{key}: {name}"
         finally:
             node.destroy_node()
+
+
+def test_launch_graph_passes_string_values_that_yaml_would_read_as_booleans(ros_context):
+    """``-p service_introspection:=off`` reached the nodes as the boolean false (YAML 1.1) and
+    every node refused to start; the values are now YAML-quoted where needed (rcl parses them)."""
+    from l3_bringup.graph import node_parameters, ros_argument_value
+    from l3_sim.node import SimNode
+
+    values = {"service_introspection": "off", "options_yaml": "{max_steps: 5}", "lease_timeout_s": 2.5,
+              "domain": "mountain_car_3d", "publish_state": False}  # fmt: skip
+    args = ["--ros-args"] + [a for k, v in values.items() for a in ("-p", f"{k}:={ros_argument_value(v)}")]
+    node = SimNode(context=ros_context, namespace="/q/sim", cli_args=args)
+    try:
+        assert {k: node.get_parameter(k).value for k in values} == values
+    finally:
+        node.destroy_node()
+    settings = {"source": {"domain": "a"}, "target": {"domain": "b"}, "mapping": {}, "recording": {}}
+    settings["recording"]["service_introspection"] = False  # what `service_introspection: off` loads as
+    assert node_parameters(settings)["agent"]["service_introspection"] == "off"

@@ -89,7 +89,8 @@ def node_parameters(settings: dict) -> dict[str, dict]:
     ``recording.service_introspection`` says (default ``contents``). ``launch_graph`` passes
     them as ``-p``; ``params_file_text`` writes them for ``ros2 launch``.
     """
-    introspection = str(settings.get("recording", {}).get("service_introspection", "contents"))
+    introspection = settings.get("recording", {}).get("service_introspection", "contents")
+    introspection = "off" if introspection is False else str(introspection)  # (YAML 1.1 reads a bare off as false)
     out: dict[str, dict] = {sub: {"service_introspection": introspection} for _, _, sub, _ in NODES}
     out["source"]["domain"] = settings["source"]["domain"]
     out["target"]["domain"] = settings["target"]["domain"]
@@ -105,6 +106,12 @@ def params_file_text(experiment: str, parameters: dict[str, dict]) -> str:
     return header + yaml.safe_dump(doc, sort_keys=False, default_flow_style=None)
 
 
+def ros_argument_value(value) -> str:
+    """``value`` as the YAML a ``-p key:=value`` argument needs (strings quoted where YAML would
+    read them as something else: ``off`` is a string here, not false)."""
+    return yaml.safe_dump(value, default_flow_style=True, width=2**20).removesuffix("\n...\n").strip()
+
+
 def launch_graph(namespace: str, log_dir: Path, *, parameters: dict[str, dict] | None = None) -> Graph:
     """Start every L3 node as a process under ``/<namespace>``; logs go to ``log_dir``."""
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -114,7 +121,7 @@ def launch_graph(namespace: str, log_dir: Path, *, parameters: dict[str, dict] |
         for package, exe, sub, node in NODES:
             args = [_executable(package, exe), "--ros-args", "-r", f"__ns:=/{namespace}/{sub}", "-r", f"__node:={node}"]
             for key, value in (parameters or {}).get(sub, {}).items():
-                args += ["-p", f"{key}:={value}"]
+                args += ["-p", f"{key}:={ros_argument_value(value)}"]
             log = open(log_dir / f"{sub}.log", "w")  # noqa: SIM115 - closed by Graph.stop
             graph.logs.append(log)
             env = {**os.environ, PARENT_PID_ENV: str(os.getpid())}  # the node ends when this process dies
