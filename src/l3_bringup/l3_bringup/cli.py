@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
-import math
 import os
 import signal
 import sys
@@ -278,7 +277,8 @@ def cmd_casebase(args) -> int:
                 dimension=problems.shape[1],
                 problems=problems.ravel().tolist(),
                 similarity=args.similarity,
-                threshold=math.nan if args.threshold is None else args.threshold,
+                use_threshold=args.threshold is not None,  # (left out: the node's threshold parameter)
+                threshold=0.0 if args.threshold is None else args.threshold,
             )
             if args.projection:
                 rows = [[int(v) for v in p.split(",")] for p in args.projection]

@@ -12,12 +12,16 @@ namespace as it appears, with the QoS its publishers offer (best-effort for the 
 observer topics, transient-local for the latched ``status``, as rosbag2 adapts), and hands
 each message to the writer with its receive time. It leaves out an action's own topics
 (``<action>/_action/feedback`` and ``_action/status``: progress, not results; what a job did is
-on ``episode_stats``) and keeps the service event topics (``<service>/_service_event``).
+on ``episode_stats``) and keeps the service event topics (``<service>/_service_event``). Its
+spin thread runs at niceness ``RECORDER_NICENESS`` (10), so that on a busy machine it yields
+the CPU to the lockstep it records.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib
+import os
 import re
 import threading
 import time
@@ -165,6 +169,9 @@ def wait_until_quiet(bag: BagWriter, quiet_s: float = 0.5, timeout_s: float = 30
         last = now
 
 
+RECORDER_NICENESS = 10  # the recorder's spin thread; the nodes it records run at 0
+
+
 def start_recorder(
     namespace: str, bag: BagWriter, *, services_bag: BagWriter | None = None, context=None, period_s: float = 0.2
 ):
@@ -213,8 +220,15 @@ def start_recorder(
     node.create_timer(period_s, tick)
     executor = SingleThreadedExecutor(context=context)
     executor.add_node(node)
-    # (a SIGINT/SIGTERM shuts the context down under the spin: the recorder stops, quietly)
-    thread = threading.Thread(target=spin_until_shutdown, args=(node, executor), daemon=True)
+
+    def spin() -> None:
+        # an observer yields the CPU to the lockstep it records (Linux: per-thread niceness)
+        with contextlib.suppress(AttributeError, OSError):
+            os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), RECORDER_NICENESS)
+        # (a SIGINT/SIGTERM shuts the context down under the spin: the recorder stops, quietly)
+        spin_until_shutdown(node, executor)
+
+    thread = threading.Thread(target=spin, daemon=True)
     thread.start()
 
     def stop() -> None:
