@@ -99,13 +99,17 @@ class ServiceCaller:
             self._clients[name] = self.node.create_client(srv_type, name)
         return self._clients[name]
 
+    def _wait_until_ready(self, is_ready, what: str, timeout_s: float | None) -> None:
+        """Spin until ``is_ready()``; PeerUnavailable naming ``what`` after ``timeout_s``."""
+        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
+        while not is_ready():
+            if time.monotonic() > deadline:
+                raise PeerUnavailable(f"{what} is not available")
+            self.executor.spin_once(timeout_sec=0.05)
+
     def wait_for(self, srv_type, name: str, timeout_s: float | None = None) -> None:
         client = self.client(srv_type, name)
-        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
-        while not client.service_is_ready():
-            if time.monotonic() > deadline:
-                raise PeerUnavailable(f"service {client.srv_name} is not available")
-            self.executor.spin_once(timeout_sec=0.05)
+        self._wait_until_ready(client.service_is_ready, f"service {client.srv_name}", timeout_s)
 
     def send(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True) -> PendingCall:
         """Send a request now; ``.result()`` of the returned call waits for the response."""
@@ -139,11 +143,7 @@ class ServiceCaller:
     def wait_for_action(self, action_type, name: str, timeout_s: float | None = None):
         """Wait up to ``timeout_s`` for action server ``name``; return its client."""
         client = self._action_client(action_type, name)
-        deadline = time.monotonic() + (self.timeout_s if timeout_s is None else timeout_s)
-        while not client.server_is_ready():
-            if time.monotonic() > deadline:
-                raise PeerUnavailable(f"action server {name} is not available")
-            self.executor.spin_once(timeout_sec=0.05)
+        self._wait_until_ready(client.server_is_ready, f"action server {name}", timeout_s)
         return client
 
     def send_goal(self, action_type, name: str, goal, *, feedback=None, timeout_s: float | None = None) -> PendingGoal:
