@@ -75,6 +75,16 @@ CONFIGS = {
         "heuristic": {**CASES, "similarity": "gaussian", "threshold": 0.2},
         "schedule": {"cutoff_episode": 3},
     },
+    "cases_adaptive_credit": {
+        "heuristic": CASES,
+        "schedule": {
+            "credit": "deviation",
+            "deviation": 0.2,
+            "credit_rate": 0.2,
+            "credit_tolerance": 0.5,
+            "kill_switch_bad_episodes": None,
+        },
+    },
 }
 
 
@@ -100,6 +110,14 @@ def test_engine_equals_lockstep_runner(name):
     np.testing.assert_array_equal(batch.agent.theta, reference.agent.theta)
     if j.heuristic.type != "none":
         assert batch.curves.heuristic_fraction.max() > 0  # the heuristic did steer
+    if j.heuristic.type == "cases":
+        ours, theirs = batch.curves.cases, reference.curves.cases
+        k = len(theirs.uses)  # the runner's arrays stop at the largest case it retrieved
+        assert ours.uses.sum() > 0 and (ours.uses[k:] == 0).all()
+        for key in ("uses", "episodes_used", "mean_return_after_use", "credit", "weight"):
+            np.testing.assert_array_equal(getattr(ours, key)[:k], getattr(theirs, key), err_msg=key)
+        if j.schedule.credit != "none":
+            assert np.nanmin(ours.weight) < 1.0 and np.isfinite(ours.credit).sum() > 0  # some case was tested
 
 
 def test_engine_results_do_not_depend_on_threads_and_report_progress():

@@ -61,7 +61,7 @@ def test_case_heuristic_mask_eq12(why, state, favoured):
         target_to_source=MAPPING,
         action_projection=ACTION_AXIS,
     )
-    mask = heuristic.mask(np.array([state]))
+    mask = heuristic.select(np.array([state]))[0]
     assert {TARGET[a] for a in np.flatnonzero(mask[0])} == favoured, why
 
 
@@ -71,7 +71,7 @@ def test_case_heuristic_mask_is_row_wise_over_a_batch():
         target_to_source=MAPPING,
         action_projection=ACTION_AXIS,
     )
-    mask = heuristic.mask(np.array([row[1] for row in TABLE]))
+    mask = heuristic.select(np.array([row[1] for row in TABLE]))[0]
     assert [{TARGET[a] for a in np.flatnonzero(m)} for m in mask] == [row[2] for row in TABLE]
 
 
@@ -87,7 +87,7 @@ RULES = [
 @pytest.mark.parametrize(("state", "favoured"), RULES)
 def test_hand_coded_rule_mask_eq13(state, favoured):
     heuristic = StateRuleHeuristic(mountain_car_3d_velocity_rules(), num_actions=5)
-    mask = heuristic.mask(np.array([state]))
+    mask = heuristic.select(np.array([state]))[0]
     assert {TARGET[a] for a in np.flatnonzero(mask[0])} == favoured
 
 
@@ -104,5 +104,5 @@ HIP_RULES = [
 @pytest.mark.parametrize(("state", "favoured"), HIP_RULES)
 def test_hand_coded_rule_mask_eq15(state, favoured):
     heuristic = StateRuleHeuristic(humanoid_hip_rules(), num_actions=7, kind="advantage")
-    mask = heuristic.mask(np.array([state]))
+    mask = heuristic.select(np.array([state]))[0]
     assert {HUMANOID_ACTIONS[a] for a in np.flatnonzero(mask[0])} == favoured

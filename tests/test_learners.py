@@ -102,7 +102,7 @@ def drive(agent, env_name, episodes, heuristic=None, *, step_options=None, **env
     kind = heuristic.kind if heuristic else "advantage"
 
     def mask(states):
-        return heuristic.mask(states) if heuristic else np.zeros((n, agent.spec.num_actions), dtype=bool)
+        return heuristic.select(states)[0] if heuristic else np.zeros((n, agent.spec.num_actions), dtype=bool)
 
     states = env.reset().states
     agent.start(np.ones(n, dtype=bool), states, mask(states), kind, xi, eta)
@@ -274,3 +274,32 @@ def test_float32_weights_as_in_the_authors_code():
     assert curves.steps[:, 2].max() < curves.steps[:, 0].max()  # it learns
     with pytest.raises(ValueError, match="weight_dtype"):
         TDSettings(weight_dtype="float16")
+
+
+def test_adaptive_credit_follows_its_equation_by_hand():
+    """schedule docstring: c_k <- c_k + beta ((Q(s, a_c) - y_b) - c_k), y_b = delta + Q(s, b),
+    w_k = clip(1 + c_k / kappa, 0, 1), xi_k = xi w_k; uses count followed decisions only."""
+    from l3_agent.core.schedule import ScheduleState
+
+    sched = ScheduleState(HeuristicSchedule(xi=0.8, credit="deviation", credit_rate=0.5, credit_tolerance=1.0,
+                                            deviation=0.1), 1, 1)  # fmt: skip
+    one, no, yes = np.ones(1, bool), np.zeros(1, bool), np.ones(1, bool)
+    sched.note_cases(one, [0])
+    sched.first_choices(one, no, yes, [-10.0], [-12.0])  # passed case 0 over: Q(a_c) -10, Q(b) -12
+    sched.note_cases(one, [0])
+    sched.credit(one, [-1.5], no, yes, [-10.0], [-5.0])  # y_b = -13.5: sample 3.5 -> c = 1.75
+    assert sched.arrays.credit[0, 0] == pytest.approx(1.75) and sched.xi_now[0] == pytest.approx(0.8)
+    sched.note_cases(one, [0])
+    sched.credit(one, [-1.0], yes, no, [-10.0], [-10.0])  # y_b = -6: sample -4 -> c = -1.125
+    assert sched.arrays.credit[0, 0] == pytest.approx(-1.125)
+    sched.note_cases(one, [0])
+    assert sched.xi_now[0] == 0.0  # w = clip(1 - 1.125, 0, 1)
+    sched.note_cases(one, [-1])
+    assert sched.xi_now[0] == pytest.approx(0.8)  # no case: the schedule's xi
+    sched.credit(one, [-1.0], no, no, [0.0], [0.0])  # the followed decision above is counted
+    sched.end_episodes(one, [-42.0])
+    stats = sched.statistics()
+    assert stats.uses.tolist() == [1] and stats.episodes_used.tolist() == [1]
+    assert stats.mean_return_after_use[0] == -42.0 and stats.weight[0] == 0.0
+    with pytest.raises(ValueError, match="credit rule"):
+        HeuristicSchedule(credit="td")

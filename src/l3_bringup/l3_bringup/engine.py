@@ -3,8 +3,9 @@ in one compiled loop per trial, the trials spread over the machine's cores.
 
 It composes the njit pieces of the package cores -- ``l3_sim.core.physics.physics_step`` (Eq. 9
 of the mountain cars, the Acrobot), ``l3_casebase.core.index.best_case`` (Eqs. 8, 11, 14),
-``l3_agent.core.heuristics`` masks (Eqs. 12, 13), ``l3_agent.core.schedule`` (xi, eta, cutoff, kill switch) and
-``l3_agent.core.td.start_trial``/``learn_trial`` (Eqs. 1-4) -- in the order the lockstep runner
+``l3_agent.core.heuristics`` masks (Eqs. 12, 13), ``l3_agent.core.schedule`` (xi, eta, cutoff,
+kill switch, per-case credit) and
+``l3_agent.core.td.start_trial``/``observe_trial``/``update_trial`` (Eqs. 1-4) -- in the order the lockstep runner
 (``l3_agent.core.runner.run_learning``) calls them through Python, so the episodes are the same
 bit for bit (tests/test_engine.py). Trials are independent (own weights, traces, random
 streams and start states), so running each to its end in a thread of its own changes nothing.
@@ -26,8 +27,8 @@ from numba import njit
 from l3_agent.core.heuristics import CaseHeuristic, StateRuleHeuristic, case_mask_row, rule_mask_row
 from l3_agent.core.job import JobResult, LearningJob, case_samples, make_heuristic
 from l3_agent.core.runner import EpisodeBatch, LearningCurves
-from l3_agent.core.schedule import ScheduleState, end_episode, heuristic_on
-from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, learn_trial, start_trial, trial_rows
+from l3_agent.core.schedule import ScheduleState, credit_step, end_episode, first_choice, heuristic_on, note_case
+from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, observe_trial, start_trial, trial_rows, update_trial
 from l3_casebase.core import CaseBase
 from l3_casebase.core.index import METRICS, NO_GRID, STACK_SIZE, best_case, build_tree, threshold_cost
 from l3_casebase.core.retrieval import check_query, retrieve
@@ -134,22 +135,45 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
 
 @njit(cache=True, inline="always")
 def _case_mask(state, hk, mask_row, point, stack):
-    """Eq. 12 at ``state`` from the retrieved case."""
+    """Eq. 12 at ``state`` from the retrieved case; returns the case behind the mask (-1: none)."""
     case, _, projection = best_case(hk.tree, hk.grid, state, hk.projections, hk.metric, hk.bound, point, stack)
     action = hk.case_actions[case] if case >= 0 else -1
     case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask_row)
+    for a in range(mask_row.shape[0]):
+        if mask_row[a]:
+            return case
+    return -1
 
 
 @njit(cache=True, inline="always")
 def _mask_for(i, state, hk, sched, srule, mask_row, point, stack):
     """Trial i's favoured actions at ``state`` (none once its schedule switched H off) into its
-    row of the mask; ``point`` and ``stack`` are its retrieval scratch rows."""
+    row of the mask, and the case behind them into its schedule (``note_case``); ``point`` and
+    ``stack`` are its retrieval scratch rows."""
+    case = -1
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
         mask_row.fill(False)
     elif hk.type == STATE_RULES:
         rule_mask_row(state, hk.rule_index, hk.rule_sign, hk.rule_bound, hk.rule_action, mask_row)
     else:
-        _case_mask(state, hk, mask_row, point, stack)
+        case = _case_mask(state, hk, mask_row, point, stack)
+    note_case(i, case, sched, srule)
+
+
+@njit(cache=True, inline="always")
+def _favoured_q(mask_row, q_row):
+    """Q of the first favoured action (0 when none is favoured)."""
+    for a in range(mask_row.shape[0]):
+        if mask_row[a]:
+            return q_row[a]
+    return 0.0
+
+
+@njit(cache=True, inline="always")
+def _noted_choice(i, mask_row, q_row, lr, sched):
+    """``first_choice`` for the action trial i just chose at an episode's start."""
+    a = lr.actions[i]
+    first_choice(i, mask_row[a], lr.deviated[i], _favoured_q(mask_row, q_row), q_row[a], sched)
 
 
 @njit(cache=True)
@@ -157,7 +181,9 @@ def _begin(starts, ep, hk, sched, srule, rule, coder, lr, mask):
     for i in range(ep.state.shape[0]):
         ep.state[i, :] = starts[i, 0]
         _mask_for(i, ep.state[i], hk, sched, srule, mask[i], ep.point[i], ep.stack[i])
-        start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr, trial_rows(lr, i))
+        start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, lr,
+                    trial_rows(lr, i))  # fmt: skip
+        _noted_choice(i, mask[i], lr.q[i], lr, sched)
 
 
 @njit(cache=True, _nrt=False)
@@ -182,9 +208,17 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         if hk.type != NO_HEURISTIC:  # (without a heuristic the mask stays all False)
             if terminated:
                 mask_row.fill(False)
+                note_case(i, -1, sched, srule)
             else:
                 _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
-        learn_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi, rule, coder, lr, rows)
+        delta, cut = observe_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi_now,
+                                   srule.deviation, rule, coder, lr, rows)  # fmt: skip
+        if terminated:
+            credit_step(i, delta, False, False, 0.0, 0.0, sched, srule)
+        else:
+            credit_step(i, delta, mask_row[lr.actions[i]], lr.deviated[i], _favoured_q(mask_row, rows.q),
+                        rows.q[lr.actions[i]], sched, srule)  # fmt: skip
+        update_trial(i, delta, cut, rule, lr, rows)
         if not (terminated or truncated):
             continue
         e = ep.episode[i]
@@ -202,7 +236,9 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
             for k in range(state.shape[0]):
                 state[k] = starts[i, ep.episode[i], k]
             _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
-            start_trial(i, state, mask, hk.kind, sched.eta, sched.xi, rule.epsilon, coder, lr, rows)
+            start_trial(i, state, mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, lr,
+                        rows)  # fmt: skip
+            _noted_choice(i, mask_row, rows.q, lr, sched)
 
 
 @njit(cache=True, nogil=True, _nrt=False)
@@ -325,7 +361,8 @@ def run_batch(
                 if on_episodes is not None:
                     report(reported)
                 reported += 1
-    return LearningCurves(ep.returns, ep.steps, ep.xi, ep.heuristic_fraction)
+    cases = schedule.statistics() if hk.type == CASES else None
+    return LearningCurves(ep.returns, ep.steps, ep.xi, ep.heuristic_fraction, cases)
 
 
 def supports(env) -> bool:
@@ -346,6 +383,6 @@ def execute_batch(
     """``l3_agent.core.job.execute`` on the engine: the case base is queried in the kernel."""
     agent = TDAgent(job.tile_coding, job.learner, job.trials, job.seed)
     hk = heuristic_kernel(job, case_base, mapping)
-    schedule = ScheduleState(job.schedule, job.trials)
+    schedule = ScheduleState(job.schedule, job.trials, len(hk.case_actions))
     curves = run_batch(env.kernel(job.episodes), agent, hk, schedule, on_episodes, should_stop, threads=threads)
     return JobResult(curves, agent, case_samples(job, env, agent))

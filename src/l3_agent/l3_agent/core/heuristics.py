@@ -28,6 +28,7 @@ class Retrieval(Protocol):
     """What a batched case query returns (l3_casebase.core.Retrieval or a service reply)."""
 
     found: np.ndarray  # (n,) bool
+    case_index: np.ndarray  # (n,) retrieved case, -1 when not found
     action: np.ndarray  # (n,) source action, -1 when not found
     projection_index: np.ndarray  # (n,) projection that matched
 
@@ -39,7 +40,9 @@ class HeuristicSource(Protocol):
     kind: str
     num_actions: int
 
-    def mask(self, states: np.ndarray) -> np.ndarray: ...
+    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(favoured-action mask (n, A), case behind it (n,), -1 for none or a rule)."""
+        ...
 
 
 @njit(cache=True, inline="always")
@@ -107,7 +110,7 @@ class CaseHeuristic:
     def num_actions(self) -> int:
         return len(self.target_to_source)
 
-    def mask(self, states: np.ndarray) -> np.ndarray:
+    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         found = self.retriever(states)
         out = np.zeros((len(states), self.num_actions), dtype=np.bool_)
         _case_masks(
@@ -118,7 +121,8 @@ class CaseHeuristic:
             self.projection_table,
             out,
         )
-        return out
+        cases = np.where(out.any(axis=1), np.asarray(found.case_index, dtype=np.int64), -1)
+        return out, cases
 
 
 @dataclass(frozen=True)
@@ -147,10 +151,10 @@ class StateRuleHeuristic:
             np.array([r.action for r in self.rules], dtype=np.int64),
         )
 
-    def mask(self, states: np.ndarray) -> np.ndarray:
+    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         out = np.zeros((len(states), self.num_actions), dtype=np.bool_)
         _rule_masks(np.ascontiguousarray(states, dtype=np.float64), *self.arrays(), out)
-        return out
+        return out, np.full(len(states), -1, dtype=np.int64)
 
 
 def mountain_car_3d_velocity_rules() -> list[StateRule]:

@@ -18,8 +18,8 @@ from typing import Protocol
 
 import numpy as np
 
-from l3_agent.core.heuristics import HeuristicSource
-from l3_agent.core.schedule import HeuristicSchedule, ScheduleState
+from l3_agent.core.heuristics import CaseHeuristic, HeuristicSource
+from l3_agent.core.schedule import CaseStatistics, HeuristicSchedule, ScheduleState
 from l3_agent.core.td import TDAgent
 
 
@@ -46,21 +46,30 @@ def _stepper(env: Environment, meanwhile: Callable[[], None]) -> Callable[[np.nd
     return step
 
 
+CURVE_KEYS = ("returns", "steps", "xi", "heuristic_fraction")
+
+
 @dataclass
 class LearningCurves:
-    """Per trial and episode: return, steps, xi in force, share of heuristic overrides."""
+    """Per trial and episode: return, steps, xi in force, share of heuristic overrides; and, for
+    a case heuristic, the per-case statistics of the run (``schedule.CaseStatistics``)."""
 
     returns: np.ndarray  # (N, E)
     steps: np.ndarray  # (N, E)
     xi: np.ndarray  # (N, E)
     heuristic_fraction: np.ndarray  # (N, E)
+    cases: CaseStatistics | None = None
 
     def to_dict(self) -> dict:
-        return {k: getattr(self, k).tolist() for k in ("returns", "steps", "xi", "heuristic_fraction")}
+        out = {k: getattr(self, k).tolist() for k in CURVE_KEYS}
+        if self.cases is not None:
+            out["cases"] = self.cases.to_dict()
+        return out
 
     @classmethod
     def from_dict(cls, data: dict) -> LearningCurves:
-        return cls(**{k: np.asarray(data[k]) for k in ("returns", "steps", "xi", "heuristic_fraction")})
+        cases = CaseStatistics.from_dict(data["cases"]) if data.get("cases") else None
+        return cls(**{k: np.asarray(data[k]) for k in CURVE_KEYS}, cases=cases)
 
 
 @dataclass(frozen=True)
@@ -97,20 +106,42 @@ def run_learning(
     )
 
     def mask_for(states: np.ndarray, rows: np.ndarray) -> np.ndarray | None:
+        """The favoured actions at ``states`` of the trials ``rows`` (their ``xi_now`` set from
+        the case behind them; the other trials' masks are empty)."""
         if heuristic is None:
             return None
         out = np.zeros((n, agent.spec.num_actions), dtype=bool)
-        rows = rows & sched.enabled
-        if rows.any():
-            out[rows] = heuristic.mask(states[rows])
+        cases = np.full(n, -1, dtype=np.int64)
+        on = rows & sched.enabled
+        if on.any():
+            out[on], cases[on] = heuristic.select(states[on])
+        sched.note_cases(rows, cases)
         return out
+
+    trials = np.arange(n)
+
+    def choices(mask: np.ndarray | None) -> tuple:
+        """Per trial, of the action just chosen: (follows the favoured action, passed over it,
+        Q of the first favoured action, Q of the action)."""
+        if mask is None:
+            none = np.zeros(n, dtype=bool)
+            return none, none, np.zeros(n), np.zeros(n)
+        q = agent.current_q
+        first = np.argmax(mask, axis=1)
+        q_favoured = np.where(mask.any(axis=1), q[trials, first], 0.0)
+        return mask[trials, agent.actions], agent.deviated.copy(), q_favoured, q[trials, agent.actions].copy()
+
+    def start(rows: np.ndarray, at: np.ndarray) -> None:
+        mask = mask_for(at, rows)
+        agent.start(rows, at, mask, kind, sched.xi_now, sched.eta, deviation=sched.rule.deviation)
+        sched.first_choices(rows, *choices(mask))
 
     states = np.asarray(env.reset().states)
     # the weight updates of the last transitions (deferred below) overlap a remote step
     step = _stepper(env, agent.apply_updates)
     everyone = np.ones(n, dtype=bool)
     agent.overrides[:] = 0
-    agent.start(everyone, states, mask_for(states, everyone), kind, sched.xi, sched.eta)
+    start(everyone, states)
     episode = np.zeros(n, dtype=np.int64)
     total = np.zeros(n)
     length = np.zeros(n, dtype=np.int64)
@@ -130,10 +161,15 @@ def run_learning(
         stops = terminated | restarted
         total += np.where(active, result.rewards, 0.0)
         length += active
-        agent.step(active, result.rewards, stops, final, mask_for(final, active & ~stops), kind, sched.xi,
-                   sched.eta, defer_update=True)  # fmt: skip
+        going = active & ~stops
+        mask = mask_for(final, going)
+        sched.note_cases(active & stops, np.full(n, -1, dtype=np.int64))
+        agent.step(active, result.rewards, stops, final, mask, kind, sched.xi_now, sched.eta,
+                   deviation=sched.rule.deviation, defer_update=True)  # fmt: skip
+        follows, deviated, q_favoured, q_taken = choices(mask)
+        sched.credit(active, agent.deltas, going & follows, going & deviated, q_favoured, q_taken)
         if restarted.any():
-            agent.start(restarted, states, mask_for(states, restarted), kind, sched.xi, sched.eta)
+            start(restarted, states)
         if not ended.any():
             continue
         rows = np.flatnonzero(ended)
@@ -152,5 +188,7 @@ def run_learning(
         agent.overrides[rows] = 0
         restart = ended & (episode < episodes)
         if restart.any():
-            agent.start(restart, states, mask_for(states, restart), kind, sched.xi, sched.eta)
+            start(restart, states)
+    if isinstance(heuristic, CaseHeuristic):
+        curves.cases = sched.statistics()
     return curves

@@ -16,7 +16,7 @@ One decision step of trial ``i`` (Sutton's MountainCar order; paper Eqs. 1-3):
 4. ``theta += (alpha / num_tilings) delta e``; Watkins Q(lambda) then cuts all traces if
    ``a'`` was not greedy in ``Q``. Truncated episodes (step cap) bootstrap like any other step.
 
-``observe_trial`` runs steps 1-3, ``update_trial`` step 4 (``learn_trial`` both). a' depends
+``observe_trial`` runs steps 1-3, ``update_trial`` step 4. a' depends
 only on the weights before step 4, so the lockstep runner sends a' to a remote simulator
 first and updates while the simulator computes (``TDAgent.step(..., defer_update=True)``).
 
@@ -164,12 +164,36 @@ def _qmax(i, q):
 
 
 @njit(cache=True, inline="always")
-def _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides):
-    """HARL action choice (Eq. 3) for trial i; counts decisions the heuristic overrode."""
+def _deviate(i, q, mask):
+    """The best action by Q alone among those the heuristic does not favour (-1: none)."""
+    best = -1
+    for a in range(q.shape[1]):
+        if not mask[i, a] and (best < 0 or q[i, a] > q[i, best]):
+            best = a
+    return best
+
+
+@njit(cache=True, inline="always")
+def _choose(i, q, mask, kind, eta, xi, deviation, epsilon, rng, lr):
+    """HARL action choice (Eq. 3) for trial i; counts decisions the heuristic overrode.
+
+    With ``deviation`` > 0, where the heuristic favours an action it is passed over with that
+    probability for the best unfavoured action by Q (``lr.deviated[i]`` says so): the schedule's
+    credit rule compares what such a step gave with the favoured action's estimate."""
     num_actions = q.shape[1]
     qmax = _qmax(i, q)
+    lr.deviated[i] = False
     if epsilon > 0.0 and next_uniform(rng, i) < epsilon:
         return int(next_uniform(rng, i) * num_actions)
+    if deviation > 0.0:
+        favoured = False
+        for a in range(num_actions):
+            favoured = favoured or mask[i, a]
+        if favoured and next_uniform(rng, i) < deviation:
+            other = _deviate(i, q, mask)
+            if other >= 0:
+                lr.deviated[i] = True
+                return other
     best = -1
     best_score = 0.0
     ties = 0
@@ -185,7 +209,7 @@ def _choose(i, q, mask, kind, eta, xi, epsilon, rng, overrides):
             if next_uniform(rng, i) * ties < 1.0:
                 best = a
     if mask[i, best] and q[i, best] < qmax:
-        overrides[i] += 1
+        lr.overrides[i] += 1
     return best
 
 
@@ -216,6 +240,7 @@ class Learners(NamedTuple):
     floor: np.ndarray  # (N,) trace floor (raised when the list is full)
     rng: np.ndarray  # (N,) xorshift streams
     overrides: np.ndarray  # (N,) decisions the heuristic overrode this episode
+    deviated: np.ndarray  # (N,) bool: the current action passed over the favoured one (``_choose``)
 
 
 class TrialRows(NamedTuple):
@@ -237,17 +262,17 @@ def trial_rows(lr, i):
 
 
 @njit(cache=True, inline="always")
-def start_trial(i, state, mask, kind, eta, xi, epsilon, coder, lr, rows):
+def start_trial(i, state, mask, kind, eta, xi, deviation, epsilon, coder, lr, rows):
     """Begin an episode of trial i (``rows = trial_rows(lr, i)``) at ``state``: clear traces,
     choose the first action."""
     lr.nnz[i] = _clear(lr.nnz[i], rows.nz, rows.inv)
     active_tiles(state, coder, rows.feats)
     _q_of(rows.theta, rows.feats, rows.q)
-    lr.actions[i] = _choose(i, lr.q, mask, kind, eta, xi, epsilon, lr.rng, lr.overrides)
+    lr.actions[i] = _choose(i, lr.q, mask, kind, eta, xi, deviation, epsilon, lr.rng, lr)
 
 
 @njit(cache=True, inline="always")
-def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows):
+def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, deviation, rule, coder, lr, rows):
     """Steps 1-3 of one transition of trial i (``rows = trial_rows(lr, i)``): traces, delta,
     Q(s', .) and the next action (set in ``lr.actions``). Returns ``(delta, cut)`` for
     ``update_trial``; the weights are not touched, so a' is known before the update runs."""
@@ -281,7 +306,7 @@ def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, 
     greedy = True
     nxt = a
     if not terminated:
-        nxt = _choose(i, lr.q, mask, kind, eta, xi, rule.epsilon, lr.rng, lr.overrides)
+        nxt = _choose(i, lr.q, mask, kind, eta, xi, deviation, rule.epsilon, lr.rng, lr)
         qmax = _qmax(i, lr.q)
         greedy = q[nxt] == qmax
         delta += rule.gamma * (q[nxt] if rule.bootstrap == 0 else qmax)
@@ -305,19 +330,11 @@ def update_trial(i, delta, cut, rule, lr, rows):
     lr.nnz[i] = count
 
 
-@njit(cache=True, inline="always")
-def learn_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows):
-    """One transition of trial i (steps 1-4 of the module docstring; ``rows = trial_rows(lr, i)``);
-    sets its next action."""
-    delta, cut = observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, rule, coder, lr, rows)
-    update_trial(i, delta, cut, rule, lr, rows)
-
-
 class Deferred(NamedTuple):
     """Per trial: a transition observed whose update (step 4) has not run yet."""
 
     pending: np.ndarray  # (N,) bool
-    delta: np.ndarray  # (N,)
+    delta: np.ndarray  # (N,) TD error of the trial's last transition (kept after the update)
     cut: np.ndarray  # (N,) bool: Watkins cut due
 
 
@@ -334,24 +351,26 @@ def _settle(i, rule, lr, rows, later):
 
 
 @njit(cache=True, _nrt=False)
-def _start_kernel(which, states, mask, kind, eta, xi, rule, coder, lr, later):
+def _start_kernel(which, states, mask, kind, eta, xi, deviation, rule, coder, lr, later):
     for i in range(which.shape[0]):
         if which[i]:
             rows = trial_rows(lr, i)
             _settle(i, rule, lr, rows, later)
-            start_trial(i, states[i], mask, kind, eta, xi, rule.epsilon, coder, lr, rows)
+            start_trial(i, states[i], mask, kind, eta, xi, deviation, rule.epsilon, coder, lr, rows)
 
 
 @njit(cache=True, _nrt=False)
-def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, rule, coder, lr, later, defer):
+def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, deviation, rule, coder, lr, later,
+                 defer):  # fmt: skip
     for i in range(active.shape[0]):
         if active[i]:
             rows = trial_rows(lr, i)
             _settle(i, rule, lr, rows, later)
-            delta, cut = observe_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, rule, coder,
-                                       lr, rows)  # fmt: skip
+            delta, cut = observe_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, deviation,
+                                       rule, coder, lr, rows)  # fmt: skip
+            later.delta[i] = delta
             if defer:
-                later.pending[i], later.delta[i], later.cut[i] = True, delta, cut
+                later.pending[i], later.cut[i] = True, cut
             else:
                 update_trial(i, delta, cut, rule, lr, rows)
 
@@ -404,6 +423,7 @@ class TDAgent:
             floor=np.full(n, settings.trace_floor),
             rng=seed_streams(seed, n),
             overrides=np.zeros(n, dtype=np.int64),
+            deviated=np.zeros(n, dtype=np.bool_),
         )
         self._no_mask = np.zeros((n, a), dtype=np.bool_)  # (the kernels only read masks)
         self._later = Deferred(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n, dtype=np.bool_))
@@ -422,6 +442,21 @@ class TDAgent:
     def actions(self) -> np.ndarray:
         """The action each trial takes next (known before a deferred update runs)."""
         return self._learners.actions
+
+    @property
+    def current_q(self) -> np.ndarray:
+        """Q(s, .) each trial's current action was chosen on (before that transition's update)."""
+        return self._learners.q
+
+    @property
+    def deviated(self) -> np.ndarray:
+        """Per trial: its current action passed over the heuristic's favoured one."""
+        return self._learners.deviated
+
+    @property
+    def deltas(self) -> np.ndarray:
+        """Per trial, the TD error (Eq. 2's delta) of its last ``step`` transition."""
+        return self._later.delta
 
     @property
     def overrides(self) -> np.ndarray:
@@ -448,9 +483,18 @@ class TDAgent:
         return np.ascontiguousarray(mask, dtype=np.bool_)
 
     def start(
-        self, which: np.ndarray, states: np.ndarray, mask: np.ndarray | None, kind: str, xi: np.ndarray, eta: np.ndarray
+        self,
+        which: np.ndarray,
+        states: np.ndarray,
+        mask: np.ndarray | None,
+        kind: str,
+        xi: np.ndarray,
+        eta: np.ndarray,
+        *,
+        deviation: float = 0.0,
     ) -> np.ndarray:
-        """Begin an episode in the trials ``which``: clear traces, pick the first action."""
+        """Begin an episode in the trials ``which``: clear traces, pick the first action
+        (``deviation``: ``_choose``'s probability of passing over a favoured action)."""
         _start_kernel(
             np.asarray(which, dtype=np.bool_),
             self.check_states(states),
@@ -458,6 +502,7 @@ class TDAgent:
             HEURISTIC_KINDS.index(kind),
             eta,
             xi,
+            float(deviation),
             self.rule,
             self.coder,
             self._learners,
@@ -476,6 +521,7 @@ class TDAgent:
         xi: np.ndarray,
         eta: np.ndarray,
         *,
+        deviation: float = 0.0,
         defer_update: bool = False,
     ) -> np.ndarray:
         """Learn from one transition per active trial and return the next actions.
@@ -494,6 +540,7 @@ class TDAgent:
             HEURISTIC_KINDS.index(kind),
             eta,
             xi,
+            float(deviation),
             self.rule,
             self.coder,
             self._learners,
