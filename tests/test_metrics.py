@@ -125,3 +125,19 @@ def test_transfer_ratio_is_above_one_when_transfer_helps_for_positive_and_negati
     positive = transfer_metrics({"base": goals_base, "L3": goals_more}, "base")
     assert negative["L3"]["transfer_ratio"] == pytest.approx(4.0)  # the paper's -1091 / -381 form
     assert positive["L3"]["transfer_ratio"] == pytest.approx(2.5)  # 50 goals / 20 goals
+
+
+def test_asymptote_worse_is_a_one_sided_test_of_the_per_trial_asymptotes():
+    from l3_bringup.metrics import asymptote_worse
+
+    rng = np.random.default_rng(0)
+    base = rng.normal(-285, 50, (30, 200))
+    worse = rng.normal(-372, 10, (30, 200))
+    a, b = worse[:, -100:].mean(axis=1), base[:, -100:].mean(axis=1)
+    expected = stats.ttest_ind(a, b, alternative="less").pvalue
+    out = asymptote_worse(worse, base, 100)
+    assert out["p"] == pytest.approx(expected) and out["worse"]
+    assert not asymptote_worse(base, worse, 100)["worse"]  # better is not worse
+    capped = np.full((5, 10), -5000.0)
+    assert not asymptote_worse(capped, capped.copy(), 5)["worse"]  # equal constants: p = 1
+    assert asymptote_worse(capped, capped + 1, 5)["worse"]  # constant and lower: certainly worse

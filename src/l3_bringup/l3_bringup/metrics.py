@@ -13,6 +13,8 @@ All inputs are per-trial learning curves ``returns`` of shape (trials, episodes)
 * time to threshold: first 0-based episode whose trailing ``smoothing``-episode moving
   average of the mean curve reaches the threshold (None if never);
 * per-episode two-sample Student t-test (scipy), with the two-sided 99 % critical value;
+* asymptote against the baseline: Student's two-sample test of the per-trial asymptotes,
+  one-sided ("is the method's asymptote worse?"), ``worse`` when p < 1 - confidence;
 * significance horizon (what the paper reads off Figs. 4 and 9, "L3 is better than SARSA(λ)
   until episode 750"): the last episode before the first run of ``window`` consecutive
   episodes whose |T| all stay at or below the critical value (``significant_until``). Taking
@@ -44,6 +46,16 @@ def time_to_threshold(returns: np.ndarray, threshold: float, window: int = 25) -
 def asymptotic(returns: np.ndarray, window: int = 100) -> tuple[float, float]:
     per_trial = returns[:, -window:].mean(axis=1)
     return float(per_trial.mean()), float(per_trial.std())
+
+
+def asymptote_worse(method: np.ndarray, baseline: np.ndarray, window: int = 100, confidence: float = 0.99) -> dict:
+    """One-sided Student t-test of the per-trial asymptotes: is ``method``'s lower (worse)?"""
+    a, b = method[:, -window:].mean(axis=1), baseline[:, -window:].mean(axis=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # constant samples: t is nan or inf
+        t, p = stats.ttest_ind(a, b, alternative="less")
+    p = float(p) if np.isfinite(p) else (0.0 if a.mean() < b.mean() else 1.0)
+    return {"t": float(t), "p": p, "worse": p < 1.0 - confidence, "confidence": confidence}
 
 
 def total_reward(returns: np.ndarray) -> float:
@@ -130,6 +142,7 @@ def transfer_metrics(
         if label != baseline:
             t_abs, critical = t_test(returns, base, confidence)
             entry["significant_until_episode"] = significant_until(t_abs, critical, significance_window)
+            entry["asymptote_vs_baseline"] = asymptote_worse(returns, base, asymptote_window, confidence)
             entry["significance"] = {
                 "window": int(significance_window),
                 "confidence": confidence,

@@ -69,6 +69,37 @@ def t_curves(curves: dict[str, np.ndarray], reference: str, path: Path, *, confi
     return path
 
 
+def case_statistics(stats: dict, path: Path, *, title: str = "") -> Path:
+    """Per learner (``l3_agent.core.schedule.CaseStatistics`` by label), one panel: each case's
+    uses (x, log) against the mean return of the episodes that followed it (y), coloured by its
+    final weight w_k (1: still trusted, 0: withdrawn). Helpful cases sit high, misleading low."""
+    labels = list(stats)
+    cols = min(3, max(len(labels), 1))
+    rows = -(-max(len(labels), 1) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(4.2 * cols, 3.4 * rows), squeeze=False)
+    scatter = None
+    for ax, label in zip(axes.flat, labels, strict=False):
+        st = stats[label]
+        used = st.uses > 0
+        weight = np.nan_to_num(st.weight[used], nan=1.0)
+        scatter = ax.scatter(st.uses[used], st.mean_return_after_use[used], c=weight, cmap="viridis", vmin=0, vmax=1,
+                             s=8)  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_title(f"{label}\n{int(used.sum())} cases used", fontsize=8)
+        ax.set_xlabel("uses (decisions that followed the case)", fontsize=7)
+        ax.set_ylabel("mean return after use", fontsize=7)
+        ax.grid(alpha=0.3)
+    for ax in list(axes.flat)[len(labels) :]:
+        ax.axis("off")
+    if scatter is not None:
+        fig.colorbar(scatter, ax=axes, shrink=0.8, label="final case weight w_k")
+    fig.suptitle(title or "Cases: which helped, which misled")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
 def frames(images: list[tuple[str, np.ndarray]], path: Path, *, title: str = "") -> Path:
     """Rendered RGB frames side by side, each with its caption (a robot's start, middle, goal)."""
     fig, axes = plt.subplots(1, len(images), figsize=(3.6 * len(images), 3.2), squeeze=False)
