@@ -28,6 +28,38 @@ def test_reproduction_command_writes_its_folder(what, tmp_path, monkeypatch, cap
         assert "Fig. 4:" in out and (run_dir / "plots" / "t_test.png").is_file()
 
 
+def test_trust_runs_every_schedule_with_every_case_base(tmp_path, monkeypatch, capsys):
+    """Issue 14: one entry per learner, named schedule x case base, with case statistics."""
+    monkeypatch.chdir(tmp_path)
+    run_dir = tmp_path / reproduce.trust("mountain_car", overrides=TINY, workers=1)
+    out = capsys.readouterr().out
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    labels = metrics["run"]["algorithms"]
+    expected = {f"L3-SARSA(λ)[{s},{c}]" for s in reproduce.TRUST_SCHEDULES for c in reproduce.TRUST_CASE_BASES}
+    assert set(labels) == {"SARSA(λ)", "L3-SARSA(λ)"} | expected
+    for label in labels[1:]:
+        cases = metrics[label]["cases"]
+        assert len(cases["uses"]) == 50 and sum(cases["uses"]) > 0  # TINY's 50 cases, some followed
+        assert metrics[label]["asymptote_vs_baseline"]["p"] >= 0.0
+    assert "cases" not in metrics["SARSA(λ)"]
+    assert "worse at 99 %" in out and (run_dir / "plots" / "cases.png").is_file()
+    assert (run_dir / "trust.md").read_text().count("| L3-SARSA(λ)") == len(labels) - 1
+
+
+def test_a_learner_names_a_schedule_preset_and_overrides_it():
+    from l3_bringup.experiment import Experiment, load_experiment
+
+    settings = load_experiment("mountain_car")
+    adaptive = {"preset": "adaptive", "deviation": 0.3}
+    settings["algorithms"] = {"a": {"heuristic": {"type": "cases"}, "schedule": adaptive}}
+    schedule = Experiment(settings).target_job("a").schedule
+    assert schedule.credit == "deviation" and schedule.deviation == 0.3 and schedule.kill_switch_bad_episodes is None
+    assert schedule.bad_return == -4990  # target.schedule under the preset
+    settings["algorithms"]["a"]["schedule"] = {"preset": "bogus"}
+    with pytest.raises(ValueError, match="unknown schedule preset 'bogus'"):
+        Experiment(settings).target_job("a")
+
+
 HUMANOID_TINY = {
     "trials": 2,
     "source": {"episodes": 30, "domain_options": {"max_steps": 1000}},

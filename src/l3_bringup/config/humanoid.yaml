@@ -75,6 +75,13 @@ target:                         # Stage 3: the humanoid, Q-learning / HAQL / L3-
     kill_switch_bad_episodes: null
     bad_return: -6000
 
+schedules:                      # as mountain_car.yaml: a learner's `schedule: {preset: NAME}`
+  paper: {}                     # target.schedule above (Sec. 5.2: xi = eta = 1, no decay)
+  adaptive:                     # per-case credit from deviations (l3_agent.core.schedule); the
+    {credit: deviation, deviation: 0.1, credit_rate: 0.01, credit_tolerance: 1.0}
+                                # reward +1 at equilibrium, -1 on every other step (as the
+                                # mountain cars): kappa 1 is one step's reward
+
 algorithms:
   Q-learning: {heuristic: {type: none}}
   HAQL: {heuristic: {type: hand_coded, rules: humanoid_hip, kind: advantage}}   # Eq. 15

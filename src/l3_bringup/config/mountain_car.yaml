@@ -64,6 +64,18 @@ target:                         # Stage 3: learn 3D mountain car
     kill_switch_bad_episodes: 100   # code's BAD_H_TRESHOLD; null = the paper (none)
     bad_return: -4990
 
+schedules:                      # named heuristic schedules: a learner's `schedule: {preset: NAME}`
+  paper: {}                     # target.schedule as above (the authors' code: xi decay, kill switch)
+  xi_decay:                     # Fig. 7b: the paper's "decay of 1e-4" per episode, no kill switch
+    {xi_decay: 0.9999, kill_switch_bad_episodes: null}
+  eta_decay:                    # Fig. 7a (its decay is not given; 0.99 per episode)
+    {xi_decay: 1.0, eta_decay: 0.99, kill_switch_bad_episodes: null}
+  cutoff:                       # Fig. 7c: no heuristic from episode 100 on
+    {xi_decay: 1.0, cutoff_episode: 100, kill_switch_bad_episodes: null}
+  adaptive:                     # per-case credit from deviations (l3_agent.core.schedule), no kill switch
+    {xi_decay: 1.0, kill_switch_bad_episodes: null, credit: deviation, deviation: 0.1,
+     credit_rate: 0.01, credit_tolerance: 1.0}
+
 algorithms:                     # target learners; keys are the labels printed
   SARSA(λ): {heuristic: {type: none}}
   HA-SARSA(λ):

@@ -2,7 +2,7 @@
 
     l3 demo [--attach NS]           the three L3 stages through the node graph (small default)
     l3 run CONFIG [--backend B]     an experiment, in-process (default) or through the graph
-    l3 reproduce table1|table2|table3|table4|fig2|fig4|fig5|fig6|fig7 [--config C] [--trials N] [--episodes E]
+    l3 reproduce table1|table2|table3|table4|fig2|fig4-fig7|trust [--config C] [--trials N] [--episodes E]
     l3 reproduce table5|fig8|fig9|fig10|fig11 [--quick]   Experiment 2 (Acrobot -> humanoid)
     l3 sweep SWEEP.yaml [--ray ADDR]  a grid of experiments (local processes, or Ray)
     l3 analyze BAG [BAG ...]        metrics, report and plots of a run from its bag(s)
@@ -374,7 +374,7 @@ def parser() -> argparse.ArgumentParser:
     q.set_defaults(func=lambda a: cmd_run(_with_config(a)))
     q = sub.add_parser("reproduce", help="reproduce a table/figure of the paper (full size)")
     q.add_argument("what", choices=("table1", "table2", "table3", "table4", "fig2", "fig4", "fig5", "fig6", "fig7",
-                                    "table5", "fig8", "fig9", "fig10", "fig11"))  # fmt: skip
+                                    "trust", "table5", "fig8", "fig9", "fig10", "fig11"))  # fmt: skip
     sized(q, None)
     q.add_argument("--seeds", type=int, default=10, help="table1/table5: number of mapping seeds")
     q.add_argument("--quick", action="store_true", help="Experiment 2 at the smaller size of reproduce.HUMANOID_QUICK")

@@ -124,10 +124,21 @@ class Experiment:
                 out.append(c)
         return out
 
+    def schedule_preset(self, name: str, overrides: dict | None = None) -> dict:
+        """The named schedule of the experiment's ``schedules`` (a learner's ``schedule:
+        {preset: name, ...}``), its own keys over the preset's, the preset's over
+        ``target.schedule``."""
+        presets = self.settings.get("schedules") or {}
+        if name not in presets:
+            raise ValueError(f"unknown schedule preset {name!r}; known: {sorted(presets)}")
+        return deep_merge(presets[name] or {}, overrides or {})
+
     def target_job(self, label: str) -> LearningJob:
         s = self.settings
         algo = copy.deepcopy(s["algorithms"][label] or {})
         algo.pop("backend", None)
+        if isinstance(algo.get("schedule"), dict) and "preset" in algo["schedule"]:
+            algo["schedule"] = self.schedule_preset(algo["schedule"].pop("preset"), algo["schedule"])
         construction = algo.pop("case_base", {}).get("construction", s["casebase"]["construction"])
         job = deep_merge(self._job_dict("target", 1), algo)
         heuristic = job.setdefault("heuristic", {"type": "none"})

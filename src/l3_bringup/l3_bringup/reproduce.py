@@ -1,6 +1,7 @@
 """``l3 reproduce ...``: the paper's tables and figures, in-process at full size.
 
-Experiment 1 (mountain car): table1-table4, fig2, fig4-fig7. Experiment 2 (Acrobot ->
+Experiment 1 (mountain car): table1-table4, fig2, fig4-fig7, and ``trust`` (the heuristic
+schedules with good and misleading case bases). Experiment 2 (Acrobot ->
 humanoid, ``humanoid.yaml``): table5, fig8 (= fig9, fig11: the same run's plots), fig10; each
 takes ``quick`` (``HUMANOID_QUICK``, a smaller size for a first look). Each command prints
 progress, then its table beside the paper's, and as its last line the run folder (which holds
@@ -318,6 +319,73 @@ def fig7(config: str = "mountain_car", overrides: dict | None = None, workers: i
     return str(run_dir)
 
 
+TRUST_CASE_BASES = ("argmax", "non_worst", "argmin")
+TRUST_SCHEDULES = ("xi_decay", "eta_decay", "cutoff", "adaptive")
+
+
+def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
+                     case_bases: tuple[str, ...] = TRUST_CASE_BASES) -> dict:  # fmt: skip
+    """SARSA(λ), the paper's L3-SARSA(λ) (the authors' schedule, argmax cases), and every named
+    schedule (``schedules:`` of the config) with every case base, labelled
+    ``L3-SARSA(λ)[schedule,case base]``."""
+    cases = {"heuristic": {"type": "cases"}}
+    paper = {**cases, "schedule": {"preset": "paper"}, "case_base": {"construction": "argmax"}}
+    out = {"SARSA(λ)": {"heuristic": {"type": "none"}}, "L3-SARSA(λ)": paper}
+    for schedule in schedules:
+        for construction in case_bases:
+            out[f"L3-SARSA(λ)[{schedule},{construction}]"] = {
+                **cases, "schedule": {"preset": schedule}, "case_base": {"construction": construction}}  # fmt: skip
+    return out
+
+
+def _trust_checks(doc: dict, baseline: str) -> list[str]:
+    """The acceptance of the trust experiment, learner by learner, as lines of a table."""
+    base = doc[baseline]
+    base_asymptote = base["asymptotic_performance"]
+    base_tot = base["time_to_threshold"].get("-1000")
+    lines = ["| learner | asymptote vs SARSA(λ): one-sided p (worse at 99 %?) | within 10 % | ToT −1000 "
+             "(SARSA(λ)'s) | jumpstart ≥ 4500, ToT all 0, TR ≥ 3 |", "|---|---|---|---|---|"]  # fmt: skip
+    for label in doc["run"]["algorithms"]:
+        if label == baseline:
+            continue
+        m = doc[label]
+        vs = m["asymptote_vs_baseline"]
+        within = abs(m["asymptotic_performance"] - base_asymptote) <= 0.1 * abs(base_asymptote)
+        tot = m["time_to_threshold"].get("-1000")
+        sooner = tot is not None and (base_tot is None or tot <= base_tot)
+        tots = list(m["time_to_threshold"].values())
+        strong = (m["jumpstart"] or 0) >= 4500 and all(t == 0 for t in tots) and (m["transfer_ratio"] or 0) >= 3
+        lines.append(f"| {label} | {vs['p']:.3g} ({'worse' if vs['worse'] else 'not worse'}) | "
+                     f"{'yes' if within else 'no'} | {tot} ({base_tot}) {'ok' if sooner else 'later'} | "
+                     f"{'yes' if strong else 'no'} |")  # fmt: skip
+    return lines
+
+
+def trust(config: str = "mountain_car", overrides: dict | None = None, workers: int | None = None) -> str:
+    """Transfer that keeps learning: SARSA(λ), the paper's L3 and each named heuristic schedule
+    with the argmax, non-worst and argmin case bases (30 x 1000 on the batch engine). Prints
+    Tables 2-3 for them, the acceptance checks against SARSA(λ) and writes ``metrics.json``
+    (with each learner's case statistics), ``trust.md`` and the plots (learning curves, |T|,
+    ``plots/cases.png``: which cases helped, which misled)."""
+    exp, outputs, doc, run_dir = _run(config, overrides, "trust", workers, trust_algorithms())
+    cases = {label: c.cases for label, c in outputs.inprocess_curves.items() if c.cases is not None}
+    for label, stats in cases.items():
+        doc[label]["cases"] = stats.to_dict()
+    (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
+    curves = {label: outputs.target_returns[label] for label in exp.labels}
+    plots.learning_curves(curves, run_dir / "plots" / "trust.png", error_bars=False,
+                          title="Transfer that keeps learning: schedules x case bases")  # fmt: skip
+    shown = {k: v for k, v in cases.items() if "adaptive" in k or k == "L3-SARSA(λ)"}
+    plots.case_statistics(shown, run_dir / "plots" / "cases.png")
+    table = format_table2(algorithm_metrics(doc))
+    checks = "\n".join(_trust_checks(doc, exp.baseline))
+    (run_dir / "trust.md").write_text(f"```\n{table}\n```\n\n{checks}\n")
+    print(table)
+    print(checks)
+    print(f"plots: {run_dir}/plots/trust.png, {run_dir}/plots/cases.png")
+    return str(run_dir)
+
+
 COMMANDS = {
     "table1": table1,
     "table2": table2,
@@ -328,6 +396,7 @@ COMMANDS = {
     "fig5": fig5,
     "fig6": fig6,
     "fig7": fig7,
+    "trust": trust,
     "fig8": fig8,
     "fig9": fig8,
     "fig10": fig10,
