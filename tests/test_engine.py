@@ -50,6 +50,15 @@ CASES = {
     "action_projection": [-1, 0, 0, 1, 1],
 }
 MAPPING = np.array([1, 0, 2, 0, 2])
+TILES_2D = {"num_tilings": 4, "memory_size": 512, "num_actions": 3, "tile_widths": [0.2125, 0.0175]}
+VALUE_TRANSFER = {  # value addition through both projections, random source weights
+    "method": "value_addition",
+    "projections": [[0, 1], [2, 3]],
+    "action_maps": [[1, 0, 2, 1, 1], [1, 1, 1, 0, 2]],
+    "weights": [[1.0, 0.9, 0.8, 0.2, 0.1], [1.0, 0.1, 0.3, 0.7, 1.2]],
+    "source_tile_coding": TILES_2D,
+    "source_weights": np.random.default_rng(5).uniform(-30.0, 0.0, 512).tolist(),
+}
 
 CONFIGS = {
     "sarsa_lambda": {},
@@ -85,6 +94,8 @@ CONFIGS = {
             "kill_switch_bad_episodes": None,
         },
     },
+    "value_transfer": {"transfer": VALUE_TRANSFER},
+    "value_transfer_with_cases": {"transfer": VALUE_TRANSFER, "heuristic": CASES},
 }
 
 
@@ -110,6 +121,12 @@ def test_engine_equals_lockstep_runner(name):
     np.testing.assert_array_equal(batch.agent.theta, reference.agent.theta)
     if j.heuristic.type != "none":
         assert batch.curves.heuristic_fraction.max() > 0  # the heuristic did steer
+    if j.transfer.method != "none":  # the prior did steer
+        without = job(**{k: v for k, v in CONFIGS[name].items() if k != "transfer"})
+        plain = execute_batch(
+            without, make_domain(j.domain, j.trials, j.seed, **options), case_base=cb, mapping=MAPPING
+        )
+        assert not np.array_equal(plain.curves.returns, batch.curves.returns)
     if j.heuristic.type == "cases":
         ours, theirs = batch.curves.cases, reference.curves.cases
         k = len(theirs.uses)  # the runner's arrays stop at the largest case it retrieved

@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ActionMapping.msg"
   "msg/EpisodeStats.msg"
   "msg/ExperimentStatus.msg"
+  "msg/CaseUsage.msg"
   "srv/ResetDomain.srv"
   "srv/StepDomain.srv"
   "srv/BuildCaseBase.srv"
@@ -26,6 +27,8 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/MapAction.srv"
   "srv/GetMappingTable.srv"
   "srv/ReleaseDomain.srv"
+  "srv/RecordCaseUsage.srv"
+  "srv/GetCaseUsage.srv"
   "action/RunJob.action"
   "action/LearnMapping.action"
   DEPENDENCIES std_msgs action_msgs

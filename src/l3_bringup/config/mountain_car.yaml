@@ -76,6 +76,14 @@ schedules:                      # named heuristic schedules: a learner's `schedu
     {xi_decay: 1.0, kill_switch_bad_episodes: null, credit: deviation, deviation: 0.1,
      credit_rate: 0.01, credit_tolerance: 1.0}
 
+value_transfer:                 # Tables 2-3's value-transfer baselines (l3_bringup.value_baselines)
+  transitions: 2000             # random one-step transitions per task for the regression (MASTER's
+                                # exploration; its cost is not in the learning curves, as in the paper)
+  degree: 5                     # polynomial degree of the one-step model (the papers' regressors differ)
+  timrla_projections: [[0, 1], [2, 3]]   # TiMRLA's given mappings: (x, x_dot), (y, y_dot)
+  master_weight: 1.0            # MASTER: the prior is the sum over its learned projections
+  seed: 11
+
 algorithms:                     # target learners; keys are the labels printed
   SARSA(λ): {heuristic: {type: none}}
   HA-SARSA(λ):

@@ -8,9 +8,10 @@ was yielded, so the analysis of that part still works.
 
 ``repair`` copies what a crashed recording still holds into a new, complete bag.
 ``episode_curves`` rebuilds, per learner label, the (trials x episodes) curves the agent
-published on ``episode_stats``; ``l3_bringup.metrics`` turns them into the paper's metrics.
-``write_curves`` puts curves computed in-process into a bag as the same messages, so one bag
-holds every learner of a run.
+published on ``episode_stats`` and the case statistics it published on ``case_usage``;
+``l3_bringup.metrics`` turns them into the paper's metrics. ``write_curves`` and
+``write_case_usage`` put results computed in-process into a bag as the same messages, so one
+bag holds every learner of a run.
 """
 
 from __future__ import annotations
@@ -25,8 +26,11 @@ from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from l3_agent.core.runner import LearningCurves
+from l3_agent.core.schedule import CaseStatistics
 
 EPISODE_STATS = "l3_msgs/msg/EpisodeStats"
+CASE_USAGE = "l3_msgs/msg/CaseUsage"
+USAGE_FIELDS = ("uses", "episodes_used", "mean_return_after_use", "credit", "weight")
 
 
 class BagDamaged(Exception):
@@ -145,12 +149,15 @@ def episode_curves(paths: list[str | Path]) -> BagRead:
     reported in ``damage`` (one line per damaged file) and the messages before it are used.
     """
     rows: dict[str, list[tuple[np.ndarray, ...]]] = {}
+    usage: dict[str, CaseStatistics] = {}
     counts: dict[str, int] = {}
     experiment, damage = "", []
     for path in paths:
         try:
             for topic, msgtype, _, msg in iter_messages(path):
                 counts[topic] = counts.get(topic, 0) + 1
+                if msgtype == CASE_USAGE:  # (the last one of a label wins)
+                    usage[msg.label] = CaseStatistics(*(np.asarray(getattr(msg, k)) for k in USAGE_FIELDS))
                 if msgtype != EPISODE_STATS:
                     continue
                 experiment = experiment or msg.experiment
@@ -170,6 +177,7 @@ def episode_curves(paths: list[str | Path]) -> BagRead:
         out = LearningCurves(np.zeros((n, e)), np.zeros((n, e), dtype=np.int64), np.zeros((n, e)), np.zeros((n, e)))
         for arr, values in ((out.returns, ret), (out.steps, steps), (out.xi, xi), (out.heuristic_fraction, frac)):
             arr[trial[keep], episode[keep]] = values[keep]
+        out.cases = usage.get(label)
         curves[label] = out
     return BagRead(curves, experiment, counts, damage)
 
@@ -196,3 +204,13 @@ def write_curves(bag, topic: str, experiment: str, label: str, curves: LearningC
         )
         bag.write(topic, EPISODE_STATS, t, bytes(store.serialize_cdr(msg, EPISODE_STATS)))
     return e
+
+
+def write_case_usage(bag, topic: str, experiment: str, label: str, case_base: str, stats: CaseStatistics,
+                     stamp_ns: int) -> None:  # fmt: skip
+    """Write a learner's case statistics into ``bag`` as the agent publishes them (``CaseUsage``)."""
+    store = bag.typestore
+    dtypes = (np.uint64, np.uint64, np.float64, np.float64, np.float64)
+    fields = {k: np.asarray(getattr(stats, k)).astype(t) for k, t in zip(USAGE_FIELDS, dtypes, strict=True)}
+    msg = store.types[CASE_USAGE](experiment=experiment, label=label, case_base=case_base, **fields)
+    bag.write(topic, CASE_USAGE, stamp_ns, bytes(store.serialize_cdr(msg, CASE_USAGE)))

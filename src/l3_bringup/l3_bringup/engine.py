@@ -25,7 +25,7 @@ import numpy as np
 from numba import njit
 
 from l3_agent.core.heuristics import CaseHeuristic, StateRuleHeuristic, case_mask_row, rule_mask_row
-from l3_agent.core.job import JobResult, LearningJob, case_samples, make_heuristic
+from l3_agent.core.job import JobResult, LearningJob, case_samples, make_agent, make_heuristic
 from l3_agent.core.runner import EpisodeBatch, LearningCurves
 from l3_agent.core.schedule import ScheduleState, credit_step, end_episode, first_choice, heuristic_on, note_case
 from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, observe_trial, start_trial, trial_rows, update_trial
@@ -177,17 +177,17 @@ def _noted_choice(i, mask_row, q_row, lr, sched):
 
 
 @njit(cache=True)
-def _begin(starts, ep, hk, sched, srule, rule, coder, lr, mask):
+def _begin(starts, ep, hk, sched, srule, rule, coder, vp, lr, mask):
     for i in range(ep.state.shape[0]):
         ep.state[i, :] = starts[i, 0]
         _mask_for(i, ep.state[i], hk, sched, srule, mask[i], ep.point[i], ep.stack[i])
-        start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, lr,
-                    trial_rows(lr, i))  # fmt: skip
+        start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, vp,
+                    lr, trial_rows(lr, i))  # fmt: skip
         _noted_choice(i, mask[i], lr.q[i], lr, sched)
 
 
 @njit(cache=True, _nrt=False)
-def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
+def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, vp, lr, mask):
     """Advance trial i until it has finished ``stop`` episodes (or all of its own).
 
     Compiled without numba's reference counting (``_nrt=False``; nothing here allocates): in a
@@ -212,7 +212,7 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
             else:
                 _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
         delta, cut = observe_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi_now,
-                                   srule.deviation, rule, coder, lr, rows)  # fmt: skip
+                                   srule.deviation, rule, coder, vp, lr, rows)  # fmt: skip
         if terminated:
             credit_step(i, delta, False, False, 0.0, 0.0, sched, srule)
         else:
@@ -236,16 +236,16 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
             for k in range(state.shape[0]):
                 state[k] = starts[i, ep.episode[i], k]
             _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
-            start_trial(i, state, mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, lr,
-                        rows)  # fmt: skip
+            start_trial(i, state, mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, vp,
+                        lr, rows)  # fmt: skip
             _noted_choice(i, mask_row, rows.q, lr, sched)
 
 
 @njit(cache=True, nogil=True, _nrt=False)
-def _run(kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask):
+def _run(kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, vp, lr, mask):
     """``_run_trial`` on one trial's own rows (trial 0 of these arrays) without the GIL, so one
     Python thread per core runs trials side by side."""
-    _run_trial(0, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, lr, mask)
+    _run_trial(0, kind, params, push, max_steps, starts, stop, ep, hk, sched, srule, rule, coder, vp, lr, mask)
 
 
 _OWN_ROW_BYTES = 4096  # per-trial rows smaller than this get cache lines of their own
@@ -321,7 +321,7 @@ def run_batch(
     lr, push = agent.learners, np.ascontiguousarray(kernel.push, dtype=np.float64)
     starts = np.ascontiguousarray(kernel.starts, dtype=np.float64)
     lr.overrides[:] = 0
-    _begin(starts, ep, hk, sched, srule, agent.rule, agent.coder, lr, mask)
+    _begin(starts, ep, hk, sched, srule, agent.rule, agent.coder, agent.value_prior, lr, mask)
     shared = (ep, sched, lr, mask)  # each thread steps a trial on its own rows of these
     own = [_own_rows(shared, i) for i in range(n)]
     stops = [min(stop, episodes) for stop in range(EPISODES_PER_CALL, episodes + EPISODES_PER_CALL, EPISODES_PER_CALL)]
@@ -330,7 +330,7 @@ def run_batch(
         """Run trial i to ``stops[k]`` episodes."""
         ep_i, sched_i, lr_i, mask_i = own[i].rows
         _run(kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stops[k], ep_i, hk, sched_i,
-             srule, agent.rule, agent.coder, lr_i, mask_i)  # fmt: skip
+             srule, agent.rule, agent.coder, agent.value_prior, lr_i, mask_i)  # fmt: skip
         _give_back(own[i], i)
         return i, k
 
@@ -381,7 +381,7 @@ def execute_batch(
     threads: int | None = None,
 ) -> JobResult:
     """``l3_agent.core.job.execute`` on the engine: the case base is queried in the kernel."""
-    agent = TDAgent(job.tile_coding, job.learner, job.trials, job.seed)
+    agent = make_agent(job)
     hk = heuristic_kernel(job, case_base, mapping)
     schedule = ScheduleState(job.schedule, job.trials, len(hk.case_actions))
     curves = run_batch(env.kernel(job.episodes), agent, hk, schedule, on_episodes, should_stop, threads=threads)

@@ -133,10 +133,22 @@ class Experiment:
             raise ValueError(f"unknown schedule preset {name!r}; known: {sorted(presets)}")
         return deep_merge(presets[name] or {}, overrides or {})
 
-    def target_job(self, label: str) -> LearningJob:
+    def value_baselines(self) -> list[str]:
+        """The learners that transfer values (``transfer: timrla | master``) instead of cases."""
+        return [label for label, algo in self.settings["algorithms"].items() if (algo or {}).get("transfer")]
+
+    def target_job(self, label: str, transfers: dict[str, dict] | None = None) -> LearningJob:
+        """The target learning job of learner ``label``; a value-transfer learner's ``transfer``
+        name is resolved in ``transfers`` (``value_baselines.baseline_transfers``)."""
         s = self.settings
         algo = copy.deepcopy(s["algorithms"][label] or {})
         algo.pop("backend", None)
+        if "transfer" in algo:
+            name = algo.pop("transfer")
+            if transfers is None or name not in transfers:
+                raise ValueError(f"learner {label!r}: transfer {name!r} needs the source weights and mappings "
+                                 f"(known: {sorted(transfers or {})})")  # fmt: skip
+            algo["transfer"] = transfers[name]
         if isinstance(algo.get("schedule"), dict) and "preset" in algo["schedule"]:
             algo["schedule"] = self.schedule_preset(algo["schedule"].pop("preset"), algo["schedule"])
         construction = algo.pop("case_base", {}).get("construction", s["casebase"]["construction"])

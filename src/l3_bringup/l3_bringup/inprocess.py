@@ -31,6 +31,7 @@ from l3_sim.core import make_domain
 class SourceOutput:
     curves: LearningCurves
     case_bases: dict[str, CaseBase]  # by construction
+    weights: np.ndarray  # the case-build trial's weights (value transfer reads its Q)
 
 
 def run_job(
@@ -74,7 +75,8 @@ def run_source(
             best_q_variant=build.best_q_variant,
             scopes=np.asarray(build.scope) if build.scope else None,
         )
-    return SourceOutput(result.curves, case_bases)
+    trial = job.build_cases[0].trial if job.build_cases else -1
+    return SourceOutput(result.curves, case_bases, result.agent.theta[trial].copy())
 
 
 def run_mapping(

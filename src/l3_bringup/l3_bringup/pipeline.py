@@ -45,6 +45,7 @@ class RunOutputs:
     timings: dict[str, float] = field(default_factory=dict)
     inprocess_curves: dict = field(default_factory=dict)  # label -> LearningCurves of in-process learners
     target_steps: dict[str, np.ndarray] = field(default_factory=dict)  # label -> steps per episode
+    value_transfer: dict = field(default_factory=dict)  # the value-transfer baselines' mappings
 
 
 CURVES = ("return", "goals")
@@ -106,7 +107,8 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
     )
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    jobs = [exp.target_job(label) for label in exp.labels]
+    transfers, record = _value_baselines(exp, source, mapping.target_to_source)
+    jobs = [exp.target_job(label, transfers) for label in exp.labels]
     curves = inprocess.run_targets(
         jobs, source.case_bases, mapping.target_to_source, workers=workers, progress=progress, timings=timings
     )
@@ -119,7 +121,23 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
         timings,
         curves,
         {k: v.steps for k, v in curves.items()},
+        record,
     )
+
+
+def _value_baselines(exp: Experiment, source, target_to_source) -> tuple[dict | None, dict]:
+    """The value-transfer learners' ``transfer`` settings and their record (none: ``None, {}``);
+    ``source``: an in-process ``SourceOutput`` (its weights), or None when the source ran
+    elsewhere."""
+    if not exp.value_baselines():
+        return None, {}
+    if source is None:
+        raise ValueError(f"{exp.value_baselines()} transfer the source's values: run the source stage in "
+                         "process (source.backend: inprocess)")  # fmt: skip
+    from l3_bringup.value_baselines import baseline_transfers
+
+    return baseline_transfers(exp.settings, exp.source_job(exp.constructions()), source.weights,
+                              np.asarray(target_to_source))  # fmt: skip
 
 
 def experiment_metrics(exp: Experiment, target_returns: dict[str, np.ndarray]) -> dict[str, dict]:
@@ -148,6 +166,7 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
     doc = {
         **metrics,  # one key per algorithm, as printed
         "mapping": outputs.mapping,
+        **({"value_transfer": outputs.value_transfer} if outputs.value_transfer else {}),
         "run": {
             "experiment": exp.name,
             "backend": backend,
@@ -209,14 +228,18 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
 
 def write_bag(exp: Experiment, outputs: RunOutputs, path: Path) -> Path:
     """An in-process run's learners as ``episode_stats`` in a bag, as a graph run records them."""
-    from l3_bringup.bags import write_curves
+    from l3_bringup.bags import write_case_usage, write_curves
     from l3_bringup.recorder import BagWriter, run_metadata
 
     bag = BagWriter(path, run_metadata(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True)))
     try:
         stamp = time.time_ns()
         for label, curves in outputs.inprocess_curves.items():
-            write_curves(bag, "/inprocess/agent/episode_stats", exp.name, label, curves, stamp)
+            episodes = write_curves(bag, "/inprocess/agent/episode_stats", exp.name, label, curves, stamp)
+            if curves.cases is not None:
+                case_base = exp.target_job(label).heuristic.case_base
+                write_case_usage(bag, "/inprocess/agent/case_usage", exp.name, label, case_base, curves.cases,
+                                 stamp + episodes)  # fmt: skip
     finally:
         bag.close()
     return path
@@ -244,6 +267,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     timings = {}
     t0 = time.perf_counter()
     job = exp.source_job(exp.constructions())
+    local_source = None
     if s["source"].get("backend") == "inprocess":
         local_source = inprocess.run_source(job, s["source"]["domain"], progress=progress, workers=workers)
         for cb in local_source.case_bases.values():
@@ -262,10 +286,11 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     }
     timings["mapping_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
+    transfers, record = _value_baselines(exp, local_source, mapping_msg.target_to_source)
     returns, steps, local_curves = {}, {}, {}
     local = [label for label in exp.labels if (s["algorithms"][label] or {}).get("backend") == "inprocess"]
     if local:
-        jobs = [exp.target_job(label) for label in local]
+        jobs = [exp.target_job(label, transfers) for label in local]
         for label, curves in inprocess.run_targets(
             jobs, case_bases, np.asarray(mapping_msg.target_to_source), workers=workers, progress=progress
         ).items():
@@ -275,7 +300,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     for label in exp.labels:
         if label in local:
             continue
-        job = exp.target_job(label)
+        job = exp.target_job(label, transfers)
         with EpisodeProgress(f"{label} (graph)", job.trials * job.episodes, enabled=progress) as bar:
             remote = curves_of(client.run_job(exp.name, "target", job, progress=bar.advance))
             returns[label], steps[label] = remote.returns, remote.steps
@@ -288,4 +313,5 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
         timings,
         local_curves,
         {k: steps[k] for k in exp.labels},
+        record,
     )

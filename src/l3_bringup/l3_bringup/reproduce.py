@@ -325,12 +325,14 @@ TRUST_SCHEDULES = ("xi_decay", "eta_decay", "cutoff", "adaptive")
 
 def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
                      case_bases: tuple[str, ...] = TRUST_CASE_BASES) -> dict:  # fmt: skip
-    """SARSA(λ), the paper's L3-SARSA(λ) (the authors' schedule, argmax cases), and every named
-    schedule (``schedules:`` of the config) with every case base, labelled
-    ``L3-SARSA(λ)[schedule,case base]``."""
+    """SARSA(λ), the paper's L3-SARSA(λ) (the authors' schedule, argmax cases), the value-transfer
+    baselines TiMRLA and MASTER (``l3_bringup.value_baselines``), and every named schedule
+    (``schedules:`` of the config) with every case base, labelled ``L3-SARSA(λ)[schedule,case base]``."""
     cases = {"heuristic": {"type": "cases"}}
     paper = {**cases, "schedule": {"preset": "paper"}, "case_base": {"construction": "argmax"}}
-    out = {"SARSA(λ)": {"heuristic": {"type": "none"}}, "L3-SARSA(λ)": paper}
+    out = {"SARSA(λ)": {"heuristic": {"type": "none"}}, "L3-SARSA(λ)": paper,
+           "TiMRLA": {"heuristic": {"type": "none"}, "transfer": "timrla"},
+           "MASTER": {"heuristic": {"type": "none"}, "transfer": "master"}}  # fmt: skip
     for schedule in schedules:
         for construction in case_bases:
             out[f"L3-SARSA(λ)[{schedule},{construction}]"] = {

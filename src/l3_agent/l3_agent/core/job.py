@@ -18,6 +18,7 @@ from l3_agent.core.runner import EpisodeBatch, LearningCurves, run_learning
 from l3_agent.core.schedule import HeuristicSchedule
 from l3_agent.core.td import TDAgent, TDSettings
 from l3_agent.core.tile_coding import TileCoderSpec
+from l3_agent.core.value_transfer import ValueTransferSpec, value_prior
 
 HEURISTIC_TYPES = ("none", "hand_coded", "cases")
 
@@ -87,6 +88,7 @@ class LearningJob:
     schedule: HeuristicSchedule = field(default_factory=HeuristicSchedule)
     build_cases: tuple[CaseBuildSpec, ...] = ()
     label: str = ""
+    transfer: ValueTransferSpec = field(default_factory=ValueTransferSpec)
 
     @classmethod
     def from_dict(cls, data: dict) -> LearningJob:
@@ -119,12 +121,25 @@ class LearningJob:
             schedule=_build(HeuristicSchedule, data.pop("schedule", None), "schedule"),
             build_cases=tuple(_build(CaseBuildSpec, b, "build_cases") for b in build),
             label=str(data.pop("label", "")),
+            transfer=_value_transfer(data.pop("transfer", None)),
         )
         if data:
             raise ValueError(f"learning job: unknown key(s) {sorted(data)}")
         if job.trials < 1 or job.episodes < 1:
             raise ValueError("trials and episodes must be >= 1")
         return job
+
+
+def _value_transfer(data: dict | None) -> ValueTransferSpec:
+    data = dict(data or {})
+    for key in ("projections", "action_maps"):
+        if key in data:
+            data[key] = tuple(tuple(int(v) for v in row) for row in data[key])
+    if "weights" in data:
+        data["weights"] = tuple(tuple(float(v) for v in row) for row in data["weights"])
+    if "source_weights" in data:
+        data["source_weights"] = tuple(float(v) for v in data["source_weights"])
+    return _build(ValueTransferSpec, data, "transfer")
 
 
 def _plain(value):
@@ -184,10 +199,17 @@ def execute(
     For each ``job.build_cases`` entry, also returns ``entry.samples`` states sampled uniformly
     over the env's bounds with Q(s, .) of the chosen trial, for the case-base build.
     """
-    agent = TDAgent(job.tile_coding, job.learner, job.trials, job.seed)
+    agent = make_agent(job)
     heuristic = make_heuristic(job, retriever, mapping)
     curves = run_learning(env, agent, job.episodes, heuristic, job.schedule, on_episodes, should_stop)
     return JobResult(curves, agent, case_samples(job, env, agent))
+
+
+def make_agent(job: LearningJob) -> TDAgent:
+    """The job's learners; with value transfer every Q adds the source prior
+    (``l3_agent.core.value_transfer``)."""
+    prior = value_prior(job.transfer, job.tile_coding, len(job.tile_coding.tile_widths))
+    return TDAgent(job.tile_coding, job.learner, job.trials, job.seed, prior)
 
 
 def case_samples(job: LearningJob, env, agent: TDAgent) -> list[tuple[CaseBuildSpec, np.ndarray, np.ndarray]]:

@@ -20,6 +20,10 @@ One decision step of trial ``i`` (Sutton's MountainCar order; paper Eqs. 1-3):
 only on the weights before step 4, so the lockstep runner sends a' to a remote simulator
 first and updates while the simulator computes (``TDAgent.step(..., defer_update=True)``).
 
+With a value prior (``ValuePrior``; ``l3_agent.core.value_transfer``) every Q above is
+``theta . phi(s, a) + P(s, a)``: the source values read through mappings are added at every
+step, and the weights learn what the prior misses.
+
 The heuristic ``H`` arrives as a boolean mask of favoured actions per trial and a kind:
 ``advantage`` (Eq. 4 / 12 / 15: ``H = max_b Q - Q(a) + eta`` on favoured actions) or
 ``constant`` (Eq. 13: ``H = eta``).
@@ -34,7 +38,7 @@ import numpy as np
 from numba import njit
 
 from l3_agent.core.rng import next_uniform, seed_streams
-from l3_agent.core.tile_coding import TileCoderSpec, active_tiles, make_coder
+from l3_agent.core.tile_coding import Coder, TileCoderSpec, active_tiles, make_coder
 
 ALGORITHMS = ("sarsa_lambda", "sarsa", "q_learning", "q_lambda")
 HEURISTIC_KINDS = ("advantage", "constant")
@@ -154,6 +158,41 @@ def _q_of(theta, feats, q):
         q[a] = _q_action(theta, feats, a)
 
 
+class ValuePrior(NamedTuple):
+    """``P(s, a) = sum_m weights[m, a] Q_src(s[projections[m]], action_maps[m, a])`` with the
+    source learner's ``theta`` and ``coder`` (``l3_agent.core.value_transfer``); M = 0: none."""
+
+    projections: np.ndarray  # (M, d_source) int64
+    action_maps: np.ndarray  # (M, A) int64
+    weights: np.ndarray  # (M, A)
+    theta: np.ndarray  # (source memory,)
+    coder: Coder
+
+
+@njit(cache=True, inline="always")
+def _prior_row(state, vp, point, src_feats, out):
+    """P(state, .) into ``out`` (``point``, ``src_feats``: scratch rows)."""
+    for a in range(out.shape[0]):
+        out[a] = 0.0
+    for m in range(vp.projections.shape[0]):
+        for k in range(vp.projections.shape[1]):
+            point[k] = state[vp.projections[m, k]]
+        active_tiles(point, vp.coder, src_feats)
+        for a in range(out.shape[0]):
+            out[a] += vp.weights[m, a] * _q_action(vp.theta, src_feats, vp.action_maps[m, a])
+
+
+@njit(cache=True, inline="always")
+def _q_state(state, coder, vp, rows):
+    """Features of ``state`` and Q(state, .) (the prior added, if any) into the trial's rows."""
+    active_tiles(state, coder, rows.feats)
+    _q_of(rows.theta, rows.feats, rows.q)
+    if vp.projections.shape[0] > 0:
+        _prior_row(state, vp, rows.point, rows.src_feats, rows.prior)
+        for a in range(rows.q.shape[0]):
+            rows.q[a] += rows.prior[a]
+
+
 @njit(cache=True, inline="always")
 def _qmax(i, q):
     best = q[i, 0]
@@ -241,6 +280,9 @@ class Learners(NamedTuple):
     rng: np.ndarray  # (N,) xorshift streams
     overrides: np.ndarray  # (N,) decisions the heuristic overrode this episode
     deviated: np.ndarray  # (N,) bool: the current action passed over the favoured one (``_choose``)
+    prior: np.ndarray  # (N, A) P(s, .) of the current state (0 without a value prior)
+    point: np.ndarray  # (N, d_source) scratch: a projected state
+    src_feats: np.ndarray  # (N, A_source, source tilings) scratch: its source tiles
 
 
 class TrialRows(NamedTuple):
@@ -254,29 +296,32 @@ class TrialRows(NamedTuple):
     nz: np.ndarray
     val: np.ndarray
     inv: np.ndarray
+    prior: np.ndarray
+    point: np.ndarray
+    src_feats: np.ndarray
 
 
 @njit(cache=True, inline="always")
 def trial_rows(lr, i):
-    return TrialRows(lr.theta[i], lr.feats[i], lr.q[i], lr.nz[i], lr.val[i], lr.inv[i])
+    return TrialRows(lr.theta[i], lr.feats[i], lr.q[i], lr.nz[i], lr.val[i], lr.inv[i], lr.prior[i], lr.point[i],
+                     lr.src_feats[i])  # fmt: skip
 
 
 @njit(cache=True, inline="always")
-def start_trial(i, state, mask, kind, eta, xi, deviation, epsilon, coder, lr, rows):
+def start_trial(i, state, mask, kind, eta, xi, deviation, epsilon, coder, vp, lr, rows):
     """Begin an episode of trial i (``rows = trial_rows(lr, i)``) at ``state``: clear traces,
-    choose the first action."""
+    choose the first action (``vp``: the ``ValuePrior``)."""
     lr.nnz[i] = _clear(lr.nnz[i], rows.nz, rows.inv)
-    active_tiles(state, coder, rows.feats)
-    _q_of(rows.theta, rows.feats, rows.q)
+    _q_state(state, coder, vp, rows)
     lr.actions[i] = _choose(i, lr.q, mask, kind, eta, xi, deviation, epsilon, lr.rng, lr)
 
 
 @njit(cache=True, inline="always")
-def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, deviation, rule, coder, lr, rows):
+def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, deviation, rule, coder, vp, lr, rows):
     """Steps 1-3 of one transition of trial i (``rows = trial_rows(lr, i)``): traces, delta,
     Q(s', .) and the next action (set in ``lr.actions``). Returns ``(delta, cut)`` for
     ``update_trial``; the weights are not touched, so a' is known before the update runs."""
-    theta, fe, q, nz, val, inv = rows
+    fe, q, nz, val, inv = rows.feats, rows.q, rows.nz, rows.val, rows.inv
     count, floor = lr.nnz[i], lr.floor[i]
     num_actions, n_til = fe.shape[0], coder.num_tilings
     a = lr.actions[i]
@@ -301,8 +346,7 @@ def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, deviat
         inv[f] = count
         count += 1
     delta = reward - q[a]
-    active_tiles(next_state, coder, fe)
-    _q_of(theta, fe, q)
+    _q_state(next_state, coder, vp, rows)
     greedy = True
     nxt = a
     if not terminated:
@@ -318,15 +362,15 @@ def observe_trial(i, reward, terminated, next_state, mask, kind, eta, xi, deviat
 def update_trial(i, delta, cut, rule, lr, rows):
     """Step 4 of trial i's transition (``observe_trial`` gave ``delta`` and ``cut``): the weight
     update with the next step's trace decay, the Watkins cut, and Q(s', a') re-read."""
-    theta, fe, q, nz, val, inv = rows
-    count = _update_and_decay(rule.alpha_per_tile * delta, rule.gamma * rule.lam, lr.floor[i], lr.nnz[i], theta, nz,
-                              val, inv)  # fmt: skip
+    theta, fe, q = rows.theta, rows.feats, rows.q
+    count = _update_and_decay(rule.alpha_per_tile * delta, rule.gamma * rule.lam, lr.floor[i], lr.nnz[i], theta,
+                              rows.nz, rows.val, rows.inv)  # fmt: skip
     if cut:
-        count = _clear(count, nz, inv)
+        count = _clear(count, rows.nz, rows.inv)
     # the next step reads Q(s', a') alone (its delta); the other actions' values are recomputed
     # at s'' before anything reads them
     nxt = lr.actions[i]
-    q[nxt] = _q_action(theta, fe, nxt)
+    q[nxt] = _q_action(theta, fe, nxt) + rows.prior[nxt]
     lr.nnz[i] = count
 
 
@@ -351,23 +395,23 @@ def _settle(i, rule, lr, rows, later):
 
 
 @njit(cache=True, _nrt=False)
-def _start_kernel(which, states, mask, kind, eta, xi, deviation, rule, coder, lr, later):
+def _start_kernel(which, states, mask, kind, eta, xi, deviation, rule, coder, vp, lr, later):
     for i in range(which.shape[0]):
         if which[i]:
             rows = trial_rows(lr, i)
             _settle(i, rule, lr, rows, later)
-            start_trial(i, states[i], mask, kind, eta, xi, deviation, rule.epsilon, coder, lr, rows)
+            start_trial(i, states[i], mask, kind, eta, xi, deviation, rule.epsilon, coder, vp, lr, rows)
 
 
 @njit(cache=True, _nrt=False)
-def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, deviation, rule, coder, lr, later,
-                 defer):  # fmt: skip
+def _step_kernel(active, rewards, terminated, next_states, mask, kind, eta, xi, deviation, rule, coder, vp, lr,
+                 later, defer):  # fmt: skip
     for i in range(active.shape[0]):
         if active[i]:
             rows = trial_rows(lr, i)
             _settle(i, rule, lr, rows, later)
             delta, cut = observe_trial(i, rewards[i], terminated[i], next_states[i], mask, kind, eta, xi, deviation,
-                                       rule, coder, lr, rows)  # fmt: skip
+                                       rule, coder, vp, lr, rows)  # fmt: skip
             later.delta[i] = delta
             if defer:
                 later.pending[i], later.cut[i] = True, cut
@@ -389,10 +433,47 @@ def _q_many(states, coder, num_actions, weights, out):
         _q_of(weights, feats, out[k])
 
 
-class TDAgent:
-    """N independent linear TD learners sharing one tile coder, stepped in lockstep."""
+@njit(cache=True)
+def _prior_many(states, vp, num_actions, out):
+    point = np.empty(vp.projections.shape[1])
+    src_feats = np.empty((vp.coder.action_terms.shape[0], vp.coder.num_tilings), dtype=np.int64)
+    for k in range(states.shape[0]):
+        _prior_row(states[k], vp, point, src_feats, out[k])
 
-    def __init__(self, spec: TileCoderSpec, settings: TDSettings, num_trials: int, seed: int | None):
+
+def q_values(spec: TileCoderSpec, weights: np.ndarray, states: np.ndarray, vp: ValuePrior | None = None) -> np.ndarray:
+    """Q(s, .) of one weight vector (plus the value prior ``vp``, if any) at many states:
+    shape (len(states), A)."""
+    states = np.ascontiguousarray(np.atleast_2d(np.asarray(states, dtype=np.float64)))
+    out = np.empty((len(states), spec.num_actions))
+    _q_many(states, make_coder(spec), spec.num_actions, np.ascontiguousarray(weights, dtype=np.float64), out)
+    if vp is not None and len(vp.projections):
+        extra = np.empty_like(out)
+        _prior_many(states, vp, spec.num_actions, extra)
+        out += extra
+    return out
+
+
+def no_prior(coder: Coder) -> ValuePrior:
+    """The ``ValuePrior`` of a learner without value transfer (M = 0; ``coder`` fixes the type)."""
+    return ValuePrior(np.zeros((0, 1), dtype=np.int64), np.zeros((0, 1), dtype=np.int64), np.zeros((0, 1)),
+                      np.zeros(1), coder)  # fmt: skip
+
+
+class TDAgent:
+    """N independent linear TD learners sharing one tile coder, stepped in lockstep.
+
+    ``value_prior``: the source values every Q adds (value transfer, ``l3_agent.core.
+    value_transfer``); None: Q is the weights' alone."""
+
+    def __init__(
+        self,
+        spec: TileCoderSpec,
+        settings: TDSettings,
+        num_trials: int,
+        seed: int | None,
+        value_prior: ValuePrior | None = None,
+    ):
         if num_trials < 1:
             raise ValueError("num_trials must be >= 1")
         self.spec, self.settings, self.num_trials = spec, settings, num_trials
@@ -411,6 +492,10 @@ class TDAgent:
         noise = settings.initial_weight_noise
         rng = np.random.default_rng(seed)
         theta = rng.uniform(-noise, noise, (n, m)) if noise > 0 else np.zeros((n, m))
+        self.value_prior = no_prior(self.coder) if value_prior is None else value_prior
+        vp = self.value_prior
+        if vp.action_maps.shape[0] and vp.action_maps.shape[1] != a:
+            raise ValueError(f"the value prior maps {vp.action_maps.shape[1]} actions, the learner has {a}")
         self._learners = Learners(
             theta=theta.astype(settings.weight_dtype),
             feats=np.zeros((n, a, t), dtype=np.uint32),  # unsigned: no negative-index wraparound
@@ -424,6 +509,9 @@ class TDAgent:
             rng=seed_streams(seed, n),
             overrides=np.zeros(n, dtype=np.int64),
             deviated=np.zeros(n, dtype=np.bool_),
+            prior=np.zeros((n, a), dtype=settings.weight_dtype),
+            point=np.zeros((n, vp.projections.shape[1])),
+            src_feats=np.zeros((n, vp.coder.action_terms.shape[0], vp.coder.num_tilings), dtype=np.uint32),
         )
         self._no_mask = np.zeros((n, a), dtype=np.bool_)  # (the kernels only read masks)
         self._later = Deferred(np.zeros(n, dtype=np.bool_), np.zeros(n), np.zeros(n, dtype=np.bool_))
@@ -505,6 +593,7 @@ class TDAgent:
             float(deviation),
             self.rule,
             self.coder,
+            self.value_prior,
             self._learners,
             self._later,
         )
@@ -543,6 +632,7 @@ class TDAgent:
             float(deviation),
             self.rule,
             self.coder,
+            self.value_prior,
             self._learners,
             self._later,
             defer_update,
@@ -551,9 +641,6 @@ class TDAgent:
 
     def q_values(self, states: np.ndarray, trial: int) -> np.ndarray:
         """Q(s, .) of one trial's learned weights at many states: shape (len(states), A)."""
-        states = np.atleast_2d(np.asarray(states, dtype=np.float64))
         if not 0 <= trial < self.num_trials:
             raise ValueError(f"trial {trial} out of range 0..{self.num_trials - 1}")
-        out = np.empty((len(states), self.spec.num_actions))
-        _q_many(np.ascontiguousarray(states), self.coder, self.spec.num_actions, self.theta[trial], out)
-        return out
+        return q_values(self.spec, self.theta[trial], states, self.value_prior)

@@ -16,7 +16,7 @@ from typing import Protocol, TypeVar
 import numpy as np
 
 from l3_common.limits import MAX_TRIALS
-from l3_sim.core.physics import step_trials
+from l3_sim.core.physics import one_step, step_trials
 
 Settings = TypeVar("Settings")
 
@@ -169,6 +169,18 @@ class CompiledDomain:
         every_trial = np.arange(self.num_trials)
         starts = np.stack([self._draw_starts(streams, every_trial) for _ in range(episodes)], axis=1)
         return DomainKernel(self.kind, self._params, self.push, self.settings.max_steps, starts)
+
+    def transitions(self, states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+        """The states one decision after ``states`` (M, d) under ``actions`` (M,): the domain's
+        one-step model, queried at arbitrary states (the trials' own states are untouched)."""
+        states = np.array(states, dtype=np.float64, ndmin=2)
+        if states.shape[1] != len(self.state_names) or not np.isfinite(states).all():
+            raise ValueError(f"expected finite states of shape (M, {len(self.state_names)}), got {states.shape}")
+        acts = validate_actions(actions, len(states), len(self.action_names))
+        if (acts < 0).any():
+            raise ValueError("transitions need an action >= 0 for every state")
+        one_step(self.kind, states, acts, self.push, self._params)
+        return states
 
     def step(self, actions: np.ndarray) -> StepResult:
         acts = validate_actions(actions, self.num_trials, len(self.action_names))

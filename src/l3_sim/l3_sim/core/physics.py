@@ -150,3 +150,11 @@ def step_trials(kind, states, actions, push, params, steps, max_steps, rewards, 
         rewards[i], terminated[i] = physics_step(kind, states[i], push, actions[i], params)
         steps[i] += 1
         truncated[i] = not terminated[i] and steps[i] >= max_steps
+
+
+@njit(cache=True)
+def one_step(kind, states, actions, push, params):
+    """Each row of ``states`` advanced in place by its action (no episode bookkeeping): the
+    one-step model the value-transfer baselines regress on (``l3_mapper.core.regression``)."""
+    for i in range(states.shape[0]):
+        physics_step(kind, states[i], push, actions[i], params)
