@@ -183,6 +183,45 @@ def test_store_and_files_round_trip(tmp_path):
         assert again.actions.tolist() == cb.actions.tolist()
 
 
+def test_case_usage_is_stored_padded_replaced_and_dropped_with_its_case_base(tmp_path):
+    states, values = samples(30)
+    cb = build_case_base(name="mc", construction="argmax", num_cases=6, states=states, values=values, seed=1, **NAMES)
+    store = CaseStore(tmp_path / "cb.sqlite")
+    store.save(cb)
+    first = {"uses": [3, 0, 2], "episodes_used": [1, 0, 1], "mean_return_after_use": [-300.5, None, -280.0],
+             "credit": [0.25, None, -1.5], "weight": [1.0, None, 0.0]}  # fmt: skip
+    store.record_usage("mc", "L3", "exp", first)  # three entries: the learner retrieved cases 0..2 only
+    store.record_usage("mc", "L3[adaptive]", "exp", {**first, "uses": [9, 9, 9, 9, 9, 9]})
+    store.close()
+    store = CaseStore(tmp_path / "cb.sqlite")  # (reopened: the records are on disk)
+    got = store.usage("mc", "L3")
+    assert [u.label for u in got] == ["L3"] and got[0].experiment == "exp"
+    assert got[0].uses.tolist() == [3, 0, 2, 0, 0, 0] and got[0].episodes_used.tolist() == [1, 0, 1, 0, 0, 0]
+    np.testing.assert_array_equal(got[0].mean_return_after_use, [-300.5, np.nan, -280.0] + [np.nan] * 3)
+    np.testing.assert_array_equal(got[0].weight, [1.0, np.nan, 0.0] + [np.nan] * 3)
+    assert [u.label for u in store.usage("mc")] == ["L3", "L3[adaptive]"]
+    store.record_usage("mc", "L3", "exp2", {**first, "uses": [1, 1, 1]})  # the same learner again: replaced
+    assert [(u.experiment, u.uses[:3].tolist()) for u in store.usage("mc", "L3")] == [("exp2", [1, 1, 1])]
+    bad = [
+        ({**first, "uses": [1] * 7}, ValueError, "7 entries for 6 cases"),
+        ({**first, "uses": [-1, 0, 0]}, ValueError, "non-negative integers"),
+        ({**first, "episodes_used": [0.5, 0, 0]}, ValueError, "non-negative integers"),
+        ({**first, "weight": [1.5, 0, 0]}, ValueError, "must lie in"),
+        ({**first, "credit": [np.inf, 0, 0]}, ValueError, "finite"),
+        ({k: v for k, v in first.items() if k != "credit"}, ValueError, "lacks 'credit'"),
+    ]
+    for usage, error, message in bad:
+        with pytest.raises(error, match=message):
+            store.record_usage("mc", "L3", "exp", usage)
+    assert store.usage("mc", "L3")[0].experiment == "exp2"  # a refused record changed nothing
+    with pytest.raises(KeyError, match="no case base 'x'"):
+        store.record_usage("x", "L3", "exp", first)
+    with pytest.raises(ValueError, match="label"):
+        store.record_usage("mc", "", "exp", first)
+    store.save(cb, overwrite=True)  # the case base saved again: its records go
+    assert store.usage("mc") == []
+
+
 def test_errors_are_named(tmp_path):
     states, values = samples(10)
     with pytest.raises(ValueError, match="unknown construction"):

@@ -28,18 +28,28 @@ def small_experiment():
     )
 
 
-def assert_targets_equal(client, exp, case_base, mapping) -> dict:
-    """Every target learner through the graph and in-process: the same episodes; the graph's curves."""
+def assert_targets_equal(client, exp, case_base, mapping, transfers=None) -> dict:
+    """Every target learner through the graph and in-process: the same episodes and case
+    statistics (and those stored in the case-base node); the graph's curves."""
     from l3_bringup import inprocess
     from l3_bringup.graph import curves_of
 
     out = {}
     for label in exp.labels:
-        job = exp.target_job(label)
+        job = exp.target_job(label, transfers)
         out[label] = curves_of(client.run_job(exp.name, "target", job))
         batch_target = inprocess.run_target(job, case_base, mapping, progress=False)
         np.testing.assert_array_equal(out[label].returns, batch_target.returns, err_msg=label)
         np.testing.assert_array_equal(out[label].heuristic_fraction, batch_target.heuristic_fraction, err_msg=label)
+        if batch_target.cases is None:
+            assert out[label].cases is None
+            continue
+        stored = client.case_usage(case_base.name, label)
+        assert len(stored) == 1, label
+        for key in ("uses", "episodes_used", "mean_return_after_use", "credit", "weight"):
+            k = len(getattr(out[label].cases, key))  # (the lockstep runner's arrays stop at its last case)
+            np.testing.assert_array_equal(getattr(out[label].cases, key), getattr(batch_target.cases, key)[:k])
+            np.testing.assert_array_equal(np.asarray(getattr(stored[0], key))[:k], getattr(out[label].cases, key))
     return out
 
 
@@ -87,9 +97,14 @@ def test_graph_equals_batch(l3_graph, ros_context):
         np.testing.assert_array_equal(graph_map.target_to_source, batch_map.target_to_source)
         np.testing.assert_allclose(np.reshape(graph_map.weights, (5, 3)), batch_map.weights, rtol=0, atol=1e-15)
 
-        curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source)
+        from l3_bringup.pipeline import _value_baselines
+
+        exp.settings["algorithms"]["MASTER"] = {"transfer": "master"}  # (its job carries the source weights)
+        transfers, _ = _value_baselines(exp, batch_source, batch_map.target_to_source)
+        curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source, transfers)
         # the heuristic really acted in the L3 run (the comparison is not vacuous)
         assert curves["L3-SARSA(λ)"].heuristic_fraction.max() > 0
+        assert curves["L3-SARSA(λ)"].cases.uses.sum() > 0
     finally:
         client.destroy()
 

@@ -21,11 +21,13 @@ from l3_msgs.srv import (  # noqa: E402
     BuildCaseBase,
     CaseBaseFile,
     DescribeCaseBase,
+    GetCaseUsage,
     GetMappingTable,
     InsertCases,
     ListCases,
     MapAction,
     QueryCases,
+    RecordCaseUsage,
     ResetDomain,
     StepDomain,
 )
@@ -227,6 +229,30 @@ def test_casebase_bad_input_gets_clear_errors(graph, caller, tmp_path):
         caller.call(BuildCaseBase, "/t4/build", _build_request(n=10)[0])
     new = InsertCases.Request(name="new", state_names=["x", "x_dot"], action_names=["l", "n", "r"], cases=[])
     assert caller.call(InsertCases, "/t4/insert", new).num_cases == 0  # was an INTERNAL broadcast error
+
+
+def test_casebase_records_and_serves_case_usage(graph, caller, tmp_path):
+    from l3_casebase.node import CaseBaseNode
+    from l3_msgs.msg import CaseUsage
+
+    graph.add(CaseBaseNode, "t9", {"data_directory": str(tmp_path)})
+    graph.spin()
+    caller.call(BuildCaseBase, "/t9/build", _build_request(n=10)[0])  # case base "cb", 10 cases
+    usage = CaseUsage(experiment="e", label="L3", case_base="cb", uses=[4, 0, 1], episodes_used=[2, 0, 1],
+                      mean_return_after_use=[-310.0, math.nan, -290.0], credit=[0.5, math.nan, -2.0],
+                      weight=[1.0, math.nan, 0.0])  # fmt: skip
+    caller.call(RecordCaseUsage, "/t9/record_usage", RecordCaseUsage.Request(usage=usage))
+    got = caller.call(GetCaseUsage, "/t9/usage", GetCaseUsage.Request(name="cb")).usage
+    assert [(u.label, u.experiment, u.case_base) for u in got] == [("L3", "e", "cb")]
+    assert list(got[0].uses) == [4, 0, 1] + [0] * 7 and len(got[0].weight) == 10
+    assert got[0].mean_return_after_use[0] == -310.0 and math.isnan(got[0].mean_return_after_use[1])
+    usage.uses = [4, 0, 1] * 4  # 12 entries for 10 cases
+    r = caller.call(RecordCaseUsage, "/t9/record_usage", RecordCaseUsage.Request(usage=usage), check=False)
+    assert r.status.code == Status.INVALID_ARGUMENT and "12 entries for 10 cases" in r.status.message
+    usage.case_base = "nope"
+    r = caller.call(RecordCaseUsage, "/t9/record_usage", RecordCaseUsage.Request(usage=usage), check=False)
+    assert r.status.code == Status.NOT_FOUND and "nope" in r.status.message
+    assert list(caller.call(GetCaseUsage, "/t9/usage", GetCaseUsage.Request(name="cb")).usage[0].uses)[:3] == [4, 0, 1]
 
 
 def test_casebase_files_stay_inside_the_data_directory(graph, caller, tmp_path):

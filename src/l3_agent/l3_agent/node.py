@@ -26,6 +26,10 @@ Topics (published):
         keep-last 1000: the recorder must not lose an episode.
     status (l3_msgs/msg/ExperimentStatus): progress, at most every progress_period_s and at
         every state change. Reliable, transient-local, depth 1: a late joiner gets the latest.
+    case_usage (l3_msgs/msg/CaseUsage): at the end of every CB-HARL job, how it used each case
+        (uses, episodes, return after use, credit, weight); also sent to the case base's
+        ``record_usage``. Reliable, transient-local, depth 10: the recorder gets it even if
+        it joins late.
 
 Peers are named relative to the graph namespace, the parent of this node's namespace (node
 ``/l3/agent`` finds ``/l3/source``); absolute names work too.
@@ -59,7 +63,7 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from l3_agent.conversions import build_request, parse_start, stats_message
+from l3_agent.conversions import build_request, parse_start, stats_message, usage_message
 from l3_agent.core.job import LearningJob, execute
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.clients import CaseRetriever, ResilientCases, SimClient
@@ -67,12 +71,18 @@ from l3_common.lifecycle import spin_node
 from l3_common.parameters import Spec, declare, namespace_name
 from l3_common.service import declare_service_introspection, failure_status
 from l3_msgs.action import RunJob
-from l3_msgs.msg import EpisodeStats, ExperimentStatus, Status
-from l3_msgs.srv import BuildCaseBase, GetMappingTable
+from l3_msgs.msg import CaseUsage, EpisodeStats, ExperimentStatus, Status
+from l3_msgs.srv import BuildCaseBase, GetMappingTable, RecordCaseUsage
 
 EVENTS_QOS = QoSProfile(depth=1000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE)
 STATUS_QOS = QoSProfile(
     depth=1,
+    history=HistoryPolicy.KEEP_LAST,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.TRANSIENT_LOCAL,
+)
+USAGE_QOS = QoSProfile(
+    depth=10,
     history=HistoryPolicy.KEEP_LAST,
     reliability=ReliabilityPolicy.RELIABLE,
     durability=DurabilityPolicy.TRANSIENT_LOCAL,
@@ -139,6 +149,7 @@ class AgentNode(Node):
         declare(self, PARAMETERS)
         self.stats_pub = self.create_publisher(EpisodeStats, "episode_stats", EVENTS_QOS)
         self.status_pub = self.create_publisher(ExperimentStatus, "status", STATUS_QOS)
+        self.usage_pub = self.create_publisher(CaseUsage, "case_usage", USAGE_QOS)
         self._busy = threading.Lock()  # one job at a time
         self._stop = threading.Event()  # set by destroy_node: a running job ends
         self._state, self._message, self._experiment, self._label, self._stage = "idle", "", "", "", ""
@@ -262,8 +273,13 @@ class AgentNode(Node):
                 for build, states, values in result.case_samples:
                     request = build_request(build, env, states, values, job.domain)
                     built.append(caller.call(BuildCaseBase, self._peer("casebase", "build"), request).info.name)
+            usage = None
+            if result.curves.cases is not None:
+                usage = self._record_usage(caller, usage_message(result.curves.cases, self._experiment, self._label,
+                                                                 job.heuristic.case_base))  # fmt: skip
             return {
                 "label": job.label,
+                "case_usage": usage,
                 "curves": result.curves.to_dict(),
                 "learning_s": learning_s,
                 "case_bases": built,
@@ -274,6 +290,18 @@ class AgentNode(Node):
             if self.context.ok():  # (a stop signal shut the context down under the job: nothing to tell)
                 env.release()
                 caller.destroy()
+
+    def _record_usage(self, caller: ServiceCaller, msg: CaseUsage) -> dict:
+        """Publish a job's case usage and store it in the case base; a case base that does not
+        take it costs the job nothing (its result says why, and still holds the statistics)."""
+        self.usage_pub.publish(msg)
+        try:
+            caller.call(RecordCaseUsage, self._peer("casebase", "record_usage"), RecordCaseUsage.Request(usage=msg),
+                        timeout_s=self.get_parameter("retrieval_timeout_s").value)  # fmt: skip
+        except Exception as exc:  # a gone or refusing case base
+            self.get_logger().warning(f"job {self._label}: case usage not stored in the case base: {exc}")
+            return {"case_base": msg.case_base, "recorded": False, "reason": str(exc)}
+        return {"case_base": msg.case_base, "recorded": True, "reason": ""}
 
     def _resilient_cases(
         self, caller: ServiceCaller, job: LearningJob, env: SimClient, outages: list

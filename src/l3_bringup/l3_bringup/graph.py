@@ -223,6 +223,13 @@ class GraphClient:
             created=info.created,
         )
 
+    def case_usage(self, name: str, label: str = "") -> list:
+        """The case base's usage records (``l3_msgs/msg/CaseUsage``), one learner's or all."""
+        from l3_msgs.srv import GetCaseUsage
+
+        request = GetCaseUsage.Request(name=name, label=label)
+        return list(self.caller.call(GetCaseUsage, self.service("casebase", "usage"), request).usage)
+
     def destroy(self) -> None:
         self.caller.destroy()
 

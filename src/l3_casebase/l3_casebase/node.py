@@ -11,6 +11,11 @@ Services (relative to the node's namespace):
         ``data_directory`` (folders inside it are made as needed).
     import (l3_msgs/srv/CaseBaseFile): read a case base from a CSV or JSON file inside
         ``data_directory`` (a regular file of at most 256 MiB) and store it.
+    record_usage (l3_msgs/srv/RecordCaseUsage): store how a learner used a case base's cases
+        (uses, episodes, return after use, the adaptive schedule's credit and weight; the
+        agent sends it at the end of every CB-HARL job), replacing that learner's earlier
+        record; saving the case base again drops its records.
+    usage (l3_msgs/srv/GetCaseUsage): the usage records of a case base (one learner's, or all).
     Paths are relative to ``data_directory``; absolute paths, ``..``, symbolic links leading
     out of it, components over 255 bytes and paths over 4096 bytes are refused with
     INVALID_ARGUMENT naming the rule (``l3_common.paths``).
@@ -38,14 +43,23 @@ from pathlib import Path
 import numpy as np
 from rclpy.node import Node
 
-from l3_casebase.conversions import case_messages, cases_from_messages, info_message
+from l3_casebase.conversions import case_messages, cases_from_messages, info_message, usage_from_message, usage_message
 from l3_casebase.core import SIMILARITIES, CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
 from l3_common.arrays import rows
 from l3_common.lifecycle import spin_node
 from l3_common.parameters import Spec, declare
 from l3_common.paths import confined
 from l3_common.service import declare_service_introspection, guarded
-from l3_msgs.srv import BuildCaseBase, CaseBaseFile, DescribeCaseBase, InsertCases, ListCases, QueryCases
+from l3_msgs.srv import (
+    BuildCaseBase,
+    CaseBaseFile,
+    DescribeCaseBase,
+    GetCaseUsage,
+    InsertCases,
+    ListCases,
+    QueryCases,
+    RecordCaseUsage,
+)
 
 PARAMETERS = (
     Spec("database", "", 'SQLite file of the case bases ("" = in memory)', read_only=True),
@@ -72,6 +86,8 @@ class CaseBaseNode(Node):
             (DescribeCaseBase, "describe", self._on_describe),
             (CaseBaseFile, "export", self._on_export),
             (CaseBaseFile, "import", self._on_import),
+            (RecordCaseUsage, "record_usage", self._on_record_usage),
+            (GetCaseUsage, "usage", self._on_usage),
         ):
             self.create_service(srv, name, guarded(self, name)(callback))
         self.get_logger().info(f"case bases in {database}: {self.store.names()}")
@@ -180,6 +196,16 @@ class CaseBaseNode(Node):
     def _on_import(self, request: CaseBaseFile.Request, response: CaseBaseFile.Response):
         cb = import_file(confined(self.data_directory, request.path), request.file_format, name=request.name)
         response.num_cases = len(self._save(cb, request.overwrite))
+        return response
+
+    def _on_record_usage(self, request: RecordCaseUsage.Request, response: RecordCaseUsage.Response):
+        u = request.usage
+        self.store.record_usage(self._name(u.case_base), u.label, u.experiment, usage_from_message(u))
+        return response
+
+    def _on_usage(self, request: GetCaseUsage.Request, response: GetCaseUsage.Response):
+        name = self._name(request.name)
+        response.usage = [usage_message(name, u) for u in self.store.usage(name, request.label)]
         return response
 
     def destroy_node(self) -> None:

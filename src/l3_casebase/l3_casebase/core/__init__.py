@@ -3,13 +3,14 @@
 from l3_casebase.core.case_base import CaseBase
 from l3_casebase.core.construction import CONSTRUCTIONS, build_case_base, required_samples
 from l3_casebase.core.retrieval import SIMILARITIES, Retrieval, retrieve
-from l3_casebase.core.store import CaseStore, export_file, import_file
+from l3_casebase.core.store import CaseStore, CaseUsage, export_file, import_file
 
 __all__ = [
     "CONSTRUCTIONS",
     "SIMILARITIES",
     "CaseBase",
     "CaseStore",
+    "CaseUsage",
     "Retrieval",
     "build_case_base",
     "export_file",

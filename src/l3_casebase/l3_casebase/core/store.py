@@ -12,6 +12,7 @@ from __future__ import annotations
 import csv
 import json
 import sqlite3
+from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
@@ -39,9 +40,56 @@ CREATE TABLE IF NOT EXISTS cases (
     scope TEXT NOT NULL,
     PRIMARY KEY (case_base, idx)
 );
+CREATE TABLE IF NOT EXISTS case_usage (
+    case_base TEXT NOT NULL REFERENCES case_bases(name) ON DELETE CASCADE,
+    label TEXT NOT NULL,
+    experiment TEXT NOT NULL,
+    statistics TEXT NOT NULL,
+    recorded TEXT NOT NULL,
+    PRIMARY KEY (case_base, label)
+);
 """
 FILE_FORMATS = ("csv", "json")
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2  # 2: case_usage (a version-1 file gains the empty table when opened)
+USAGE_COUNTS = ("uses", "episodes_used")  # per case, non-negative integers
+USAGE_VALUES = ("mean_return_after_use", "credit", "weight")  # per case, NaN where undefined
+
+
+@dataclass(frozen=True)
+class CaseUsage:
+    """How one learner used a case base (l3_agent's ``CaseStatistics``), one entry per case."""
+
+    label: str
+    experiment: str
+    recorded: str
+    uses: np.ndarray
+    episodes_used: np.ndarray
+    mean_return_after_use: np.ndarray
+    credit: np.ndarray
+    weight: np.ndarray
+
+
+def checked_usage(usage: dict, num_cases: int) -> dict[str, np.ndarray]:
+    """``usage``'s five per-case arrays, padded to ``num_cases`` (a learner's arrays may stop at
+    the last case it retrieved: 0 uses, NaN values beyond), or ValueError naming the problem."""
+    out = {}
+    for key in USAGE_COUNTS + USAGE_VALUES:
+        if key not in usage:
+            raise ValueError(f"case usage lacks {key!r}")
+        values = np.asarray([np.nan if v is None else v for v in usage[key]], dtype=np.float64)
+        if values.ndim != 1 or len(values) > num_cases:
+            raise ValueError(f"case usage {key!r}: {values.size} entries for {num_cases} cases")
+        if key in USAGE_COUNTS:
+            if not (np.isfinite(values).all() and (values >= 0).all() and (values == np.round(values)).all()):
+                raise ValueError(f"case usage {key!r} must hold non-negative integers")
+            out[key] = np.concatenate([values, np.zeros(num_cases - len(values))]).astype(np.int64)
+        else:
+            if np.isinf(values).any():
+                raise ValueError(f"case usage {key!r} must be finite (NaN where undefined)")
+            if key == "weight" and ((values[~np.isnan(values)] < 0) | (values[~np.isnan(values)] > 1)).any():
+                raise ValueError("case usage 'weight' must lie in [0, 1]")
+            out[key] = np.concatenate([values, np.full(num_cases - len(values), np.nan)])
+    return out
 
 
 def _now() -> str:
@@ -143,6 +191,41 @@ class CaseStore:
             expected_returns=np.array([r[2] for r in rows]),
             scopes=np.array([_scope_from(json.loads(r[3])) for r in rows]).reshape(-1, d),
         )
+
+    def record_usage(self, name: str, label: str, experiment: str, usage: dict) -> CaseUsage:
+        """Store how learner ``label`` used case base ``name`` (``checked_usage``), replacing its
+        earlier record; saving the case base again drops its records (its cases changed)."""
+        if not label:
+            raise ValueError("case usage needs the learner's label")
+        if name not in self.names():
+            raise KeyError(f"no case base {name!r} in {self.path}; stored: {self.names()}")
+        count = self._db.execute("SELECT COUNT(*) FROM cases WHERE case_base = ?", (name,)).fetchone()[0]
+        arrays = checked_usage(usage, count)
+        recorded = _now()
+        text = json.dumps({k: [None if np.isnan(v) else float(v) for v in a] if a.dtype.kind == "f" else a.tolist()
+                           for k, a in arrays.items()})  # fmt: skip
+        with self._db:
+            self._db.execute("INSERT OR REPLACE INTO case_usage VALUES (?, ?, ?, ?, ?)",
+                             (name, label, experiment, text, recorded))  # fmt: skip
+        return CaseUsage(label, experiment, recorded, **arrays)
+
+    def usage(self, name: str, label: str = "") -> list[CaseUsage]:
+        """The usage records of case base ``name`` (only ``label``'s when given), by label."""
+        if name not in self.names():
+            raise KeyError(f"no case base {name!r} in {self.path}; stored: {self.names()}")
+        rows = self._db.execute(
+            "SELECT label, experiment, recorded, statistics FROM case_usage WHERE case_base = ? AND "
+            "(? = '' OR label = ?) ORDER BY label",
+            (name, label, label),
+        ).fetchall()
+        out = []
+        for lab, experiment, recorded, text in rows:
+            data = json.loads(text)
+            arrays = {k: np.asarray(data[k], dtype=np.int64) for k in USAGE_COUNTS}
+            arrays.update({k: np.array([np.nan if v is None else v for v in data[k]], dtype=np.float64)
+                           for k in USAGE_VALUES})  # fmt: skip
+            out.append(CaseUsage(lab, experiment, recorded, **arrays))
+        return out
 
     def delete(self, name: str) -> None:
         with self._db:
