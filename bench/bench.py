@@ -220,9 +220,10 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
     The floor drifts with the machine's load (1.2-2.4 k round trips/s within minutes here), so
     floor and graph are measured in turns -- floor, graph, floor, ..., floor -- and each graph
     run is compared with the mean of the floors either side of it; the median ratio is reported.
-    Each round also runs the job with the recorder (a bag of every topic, in this process)
-    between two runs without it (a first run without it settles the machine after the floor);
-    the median over rounds of with / mean(without either side) is reported.
+    Each round also runs the job with the recorder (a bag of every topic, in this process,
+    settled by a short job first as `l3 demo` settles it before its lockstep) between two runs
+    without it (a first run without it settles the machine after the floor); the median over
+    rounds of with / mean(without either side) is reported.
     """
     import rclpy
 
@@ -268,6 +269,9 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
                 while not wanted <= set(recorder.subscriptions_by_topic) and time.monotonic() < deadline:
                     time.sleep(0.05)
                 try:
+                    # as in `l3 demo`, the lockstep starts once the recorder is settled: a short
+                    # job first, so that matching its new subscriptions is not in the figure
+                    client.run_job(f"{label}-settle", "target", warm)
                     return tick_rate(label)
                 finally:
                     stop()

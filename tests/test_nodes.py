@@ -86,6 +86,34 @@ def test_sim_serves_the_humanoid_and_publishes_its_joints_and_torso_poses(graph,
     core.close()
 
 
+def test_sim_publishes_observer_topics_at_most_at_the_documented_20_hz(graph, caller, ros_context):
+    """The docstring's default observer_rate_hz (20): a subscriber of every topic gets at most
+    20 state messages a second however fast the lockstep steps (the recorder's cost)."""
+    from rclpy.qos import qos_profile_sensor_data
+    from ros_harness import wait_until
+
+    from l3_msgs.msg import BatchState
+    from l3_sim.node import SimNode
+
+    graph.add(SimNode, "obs", {"domain": "mountain_car_3d", "num_trials": 4})
+    listener = rclpy.create_node("observer", context=ros_context)
+    states = []
+    listener.create_subscription(BatchState, "/obs/state", states.append, qos_profile_sensor_data)
+    graph.nodes.append(listener)
+    graph.spin()
+    wait_until(lambda: graph.nodes[0].state_pub.get_subscription_count() > 0, message="observer discovered")
+    caller.call(ResetDomain, "/obs/reset", ResetDomain.Request())
+    time.sleep(0.1)  # (the reset's message is in; the count starts after it)
+    states.clear()
+    started = time.monotonic()
+    while time.monotonic() - started < 1.0:
+        caller.call(StepDomain, "/obs/step", StepDomain.Request(actions=[1, 2, 3, 4]))
+    elapsed = time.monotonic() - started
+    time.sleep(0.2)
+    assert graph.nodes[0].get_parameter("observer_rate_hz").value == 20.0
+    assert 1 <= len(states) <= math.ceil(20 * elapsed) + 1
+
+
 @pytest.mark.parametrize(("actions", "needle"), [([0, 1], "expected 3 actions"), ([7, 0, 0], "out of range")])
 def test_sim_rejects_bad_actions_and_keeps_serving(graph, caller, actions, needle):
     from l3_sim.node import SimNode

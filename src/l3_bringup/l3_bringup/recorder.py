@@ -13,7 +13,7 @@ observer topics, transient-local for the latched ``status``, as rosbag2 adapts),
 each message to the writer with its receive time. It leaves out an action's own topics
 (``<action>/_action/feedback`` and ``_action/status``: progress, not results; what a job did is
 on ``episode_stats``) and keeps the service event topics (``<service>/_service_event``). Its
-spin thread runs at niceness ``RECORDER_NICENESS`` (10), so that on a busy machine it yields
+spin thread runs at niceness ``RECORDER_NICENESS`` (19, the lowest), so that on a busy machine it yields
 the CPU to the lockstep it records.
 """
 
@@ -169,7 +169,7 @@ def wait_until_quiet(bag: BagWriter, quiet_s: float = 0.5, timeout_s: float = 30
         last = now
 
 
-RECORDER_NICENESS = 10  # the recorder's spin thread; the nodes it records run at 0
+RECORDER_NICENESS = 19  # the recorder's spin thread; the nodes it records run at 0
 
 
 def start_recorder(

@@ -80,7 +80,7 @@ PARAMETERS = (
     Spec("publish_state", True, "publish the state/action/joint topics while subscribed"),
     Spec(
         "observer_rate_hz",
-        50.0,
+        20.0,
         "at most this many observer messages per topic and second (0: every reset and step)",
         low=0.0,
         high=1e6,
