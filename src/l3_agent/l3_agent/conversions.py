@@ -6,9 +6,8 @@ import yaml
 
 from l3_agent.core.job import LearningJob
 from l3_agent.core.runner import EpisodeBatch
-from l3_agent.core.schedule import CaseStatistics
 from l3_common.arrays import flat
-from l3_msgs.msg import CaseUsage, EpisodeStats
+from l3_msgs.msg import EpisodeStats
 from l3_msgs.srv import BuildCaseBase
 
 STAGES = ("source", "target")
@@ -55,18 +54,4 @@ def build_request(build, env, states, values, source_domain: str) -> BuildCaseBa
         sample_values=flat(values),
         scope=[float(t) for t in build.scope],
         overwrite=True,
-    )
-
-
-def usage_message(stats: CaseStatistics, experiment: str, label: str, case_base: str) -> CaseUsage:
-    """A CB-HARL job's per-case statistics as the case base stores them."""
-    return CaseUsage(
-        experiment=experiment,
-        label=label,
-        case_base=case_base,
-        uses=[int(v) for v in stats.uses],
-        episodes_used=[int(v) for v in stats.episodes_used],
-        mean_return_after_use=[float(v) for v in stats.mean_return_after_use],
-        credit=[float(v) for v in stats.credit],
-        weight=[float(v) for v in stats.weight],
     )

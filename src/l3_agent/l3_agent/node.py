@@ -63,9 +63,10 @@ from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from l3_agent.conversions import build_request, parse_start, stats_message, usage_message
+from l3_agent.conversions import build_request, parse_start, stats_message
 from l3_agent.core.job import LearningJob, execute
 from l3_common.caller import ServiceCaller, graph_namespace
+from l3_common.case_usage import usage_message
 from l3_common.clients import CaseRetriever, ResilientCases, SimClient
 from l3_common.lifecycle import spin_node
 from l3_common.parameters import Spec, declare, namespace_name

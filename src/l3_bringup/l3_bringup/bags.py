@@ -27,10 +27,10 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from l3_agent.core.runner import LearningCurves
 from l3_agent.core.schedule import CaseStatistics
+from l3_common.case_usage import USAGE_FIELDS
 
 EPISODE_STATS = "l3_msgs/msg/EpisodeStats"
 CASE_USAGE = "l3_msgs/msg/CaseUsage"
-USAGE_FIELDS = ("uses", "episodes_used", "mean_return_after_use", "credit", "weight")
 
 
 class BagDamaged(Exception):

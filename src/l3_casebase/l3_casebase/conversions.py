@@ -6,9 +6,8 @@ import json
 
 import numpy as np
 
-from l3_casebase.core import CaseBase, CaseUsage
+from l3_casebase.core import CaseBase
 from l3_msgs.msg import Case, CaseBaseInfo
-from l3_msgs.msg import CaseUsage as CaseUsageMsg
 
 
 def info_message(cb: CaseBase) -> CaseBaseInfo:
@@ -56,22 +55,3 @@ def cases_from_messages(cases: list[Case], dimension: int, action_names: tuple[s
         returns.append(float(c.expected_return))
         scopes.append(list(c.scope) if c.scope else [np.inf] * dimension)
     return np.array(problems).reshape(-1, dimension), np.array(actions), np.array(returns), np.array(scopes)
-
-
-def usage_message(case_base: str, usage: CaseUsage) -> CaseUsageMsg:
-    return CaseUsageMsg(
-        experiment=usage.experiment,
-        label=usage.label,
-        case_base=case_base,
-        uses=[int(v) for v in usage.uses],
-        episodes_used=[int(v) for v in usage.episodes_used],
-        mean_return_after_use=[float(v) for v in usage.mean_return_after_use],
-        credit=[float(v) for v in usage.credit],
-        weight=[float(v) for v in usage.weight],
-    )
-
-
-def usage_from_message(msg: CaseUsageMsg) -> dict[str, list]:
-    """The per-case arrays of a ``CaseUsage`` message (``CaseStore.record_usage`` checks them)."""
-    keys = ("uses", "episodes_used", "mean_return_after_use", "credit", "weight")
-    return {k: list(getattr(msg, k)) for k in keys}

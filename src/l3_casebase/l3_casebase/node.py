@@ -43,9 +43,10 @@ from pathlib import Path
 import numpy as np
 from rclpy.node import Node
 
-from l3_casebase.conversions import case_messages, cases_from_messages, info_message, usage_from_message, usage_message
+from l3_casebase.conversions import case_messages, cases_from_messages, info_message
 from l3_casebase.core import SIMILARITIES, CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
 from l3_common.arrays import rows
+from l3_common.case_usage import usage_fields, usage_message
 from l3_common.lifecycle import spin_node
 from l3_common.parameters import Spec, declare
 from l3_common.paths import confined
@@ -200,12 +201,12 @@ class CaseBaseNode(Node):
 
     def _on_record_usage(self, request: RecordCaseUsage.Request, response: RecordCaseUsage.Response):
         u = request.usage
-        self.store.record_usage(self._name(u.case_base), u.label, u.experiment, usage_from_message(u))
+        self.store.record_usage(self._name(u.case_base), u.label, u.experiment, usage_fields(u))
         return response
 
     def _on_usage(self, request: GetCaseUsage.Request, response: GetCaseUsage.Response):
         name = self._name(request.name)
-        response.usage = [usage_message(name, u) for u in self.store.usage(name, request.label)]
+        response.usage = [usage_message(u, u.experiment, u.label, name) for u in self.store.usage(name, request.label)]
         return response
 
     def destroy_node(self) -> None:
