@@ -126,7 +126,7 @@ def test_engine_equals_lockstep_runner(name):
         plain = execute_batch(
             without, make_domain(j.domain, j.trials, j.seed, **options), case_base=cb, mapping=MAPPING
         )
-        assert not np.array_equal(plain.curves.returns, batch.curves.returns)
+        assert not np.array_equal(plain.agent.theta, batch.agent.theta)  # (the capped returns may agree)
     if j.heuristic.type == "cases":
         ours, theirs = batch.curves.cases, reference.curves.cases
         k = len(theirs.uses)  # the runner's arrays stop at the largest case it retrieved
