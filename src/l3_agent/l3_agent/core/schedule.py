@@ -215,6 +215,13 @@ def _credit_all(which, deltas, follows, deviated, q_favoured, q_taken, st, rule)
 
 
 @njit(cache=True)
+def _weights_all(st, rule, out):
+    for i in range(out.shape[0]):
+        for k in range(out.shape[1]):
+            out[i, k] = case_weight(i, k, st, rule)
+
+
+@njit(cache=True)
 def _first_all(which, follows, deviated, q_favoured, q_taken, st):
     for i in range(which.shape[0]):
         if which[i]:
@@ -333,10 +340,9 @@ class ScheduleState:
         st = self.arrays
         used = (st.uses > 0) | (st.credit != 0.0)  # followed or tested
         count = used.sum(axis=0)
+        weight = np.empty_like(st.credit)
+        _weights_all(st, self.rule, weight)
         with np.errstate(invalid="ignore", divide="ignore"):
-            weight = np.clip(1.0 + (st.credit + self.rule.credit_margin) / self.rule.credit_tolerance, 0.0, 1.0)
-            if self.rule.credit == 0:
-                weight = np.ones_like(weight)
             return CaseStatistics(
                 st.uses.sum(axis=0),
                 st.episodes_used.sum(axis=0),
