@@ -103,7 +103,7 @@ def _spec(**over) -> ValueTransferSpec:
         "projections": ((0, 1), (2, 3)),
         "action_maps": ((1, 0, 2, 1, 1), (1, 1, 1, 0, 2)),
         "weights": ((1.0, 0.9, 0.8, 0.2, 0.1), (1.0, 0.1, 0.3, 0.7, 1.2)),
-        "source_tile_coding": SOURCE_TILES,
+        "source_tile_coding": TileCoderSpec(**{**SOURCE_TILES, "tile_widths": (0.2125, 0.0175)}),
         "source_weights": tuple(np.random.default_rng(1).uniform(-50, 0, 512)),
     }
     return ValueTransferSpec(**{**base, **over})
@@ -115,8 +115,8 @@ def test_value_prior_adds_the_mapped_source_values_by_hand():
         "domain": "mountain_car_3d", "trials": 1, "episodes": 1, "learner": {},
         "tile_coding": {"num_tilings": 8, "memory_size": 4096, "num_actions": 5,
                         "tile_widths": [0.2125, 0.0175, 0.2125, 0.0175]},
-        "transfer": {k: getattr(spec, k) for k in ("method", "projections", "action_maps", "weights",
-                                                     "source_tile_coding", "source_weights")},
+        "transfer": {**{k: getattr(spec, k) for k in ("method", "projections", "action_maps", "weights",
+                                                       "source_weights")}, "source_tile_coding": SOURCE_TILES},
     })  # fmt: skip
     agent = make_agent(job)
     states = np.array([[-0.5, 0.01, 0.2, -0.03], [0.1, -0.05, -1.0, 0.06]])

@@ -139,6 +139,8 @@ def _value_transfer(data: dict | None) -> ValueTransferSpec:
         data["weights"] = tuple(tuple(float(v) for v in row) for row in data["weights"])
     if "source_weights" in data:
         data["source_weights"] = tuple(float(v) for v in data["source_weights"])
+    if data.get("source_tile_coding") is not None:
+        data["source_tile_coding"] = _build(TileCoderSpec, data["source_tile_coding"], "transfer.source_tile_coding")
     return _build(ValueTransferSpec, data, "transfer")
 
 

@@ -23,7 +23,7 @@ while P's own greedy policy reaches it in ~250 steps.)
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -40,7 +40,7 @@ class ValueTransferSpec:
     projections: tuple[tuple[int, ...], ...] = ()  # (M, d_source) target variables per mapping
     action_maps: tuple[tuple[int, ...], ...] = ()  # (M, A_target) source action of each target action
     weights: tuple[tuple[float, ...], ...] = ()  # (M, A_target) w[m, a]
-    source_tile_coding: dict = field(default_factory=dict)  # TileCoderSpec of the source learner
+    source_tile_coding: TileCoderSpec | None = None  # the source learner's
     source_weights: tuple[float, ...] = ()  # its weights (the case-build trial's)
 
     def __post_init__(self) -> None:
@@ -60,21 +60,13 @@ class ValueTransferSpec:
         if not np.isfinite(np.asarray(self.source_weights, dtype=float)).all():
             raise ValueError("source weights must be finite")
 
-    @property
-    def source_spec(self) -> TileCoderSpec:
-        data = dict(self.source_tile_coding)
-        for key in ("tile_widths", "input_order"):
-            if isinstance(data.get(key), list):
-                data[key] = tuple(data[key])
-        return TileCoderSpec(**data)
-
 
 def value_prior(spec: ValueTransferSpec, target: TileCoderSpec, state_dims: int) -> ValuePrior | None:
     """The kernels' ``ValuePrior`` of ``spec`` for a target learner (None without transfer);
     checks every index against the target's ``state_dims`` variables and actions."""
     if spec.method == "none":
         return None
-    source = spec.source_spec
+    source = spec.source_tile_coding
     theta = np.asarray(spec.source_weights, dtype=np.float64)
     if theta.shape != (source.memory_size,):
         raise ValueError(f"expected {source.memory_size} source weights, got {theta.shape}")
