@@ -1,8 +1,8 @@
 """The paper's value-transfer baselines (Tables 2-3), resolved from an experiment's settings.
 
-A learner with ``transfer: timrla`` or ``transfer: master`` starts its weights at the source
-Q-values read through mappings (``l3_agent.core.value_transfer``); this module chooses the
-mappings from the experiment's ``value_transfer`` section (``mountain_car.yaml``):
+A learner with ``transfer: timrla`` or ``transfer: master`` adds the source Q-values read
+through mappings to its own Q at every step (``l3_agent.core.value_transfer``); this module
+chooses the mappings from the experiment's ``value_transfer`` section (``mountain_car.yaml``):
 
 - both sample ``transitions`` random one-step transitions of each task (states uniform over
   the box, uniform actions; this exploration is not counted in the learning curves, as the
@@ -35,8 +35,6 @@ from l3_mapper.core.regression import (
     timrla_weights,
 )
 from l3_sim.core import make_domain
-
-BASELINES = ("timrla", "master")
 
 
 def baseline_transfers(settings: dict, source_job: LearningJob, source_weights: np.ndarray,
