@@ -46,6 +46,7 @@ class RunOutputs:
     inprocess_curves: dict = field(default_factory=dict)  # label -> LearningCurves of in-process learners
     target_steps: dict[str, np.ndarray] = field(default_factory=dict)  # label -> steps per episode
     value_transfer: dict = field(default_factory=dict)  # the value-transfer baselines' mappings
+    case_base_of: dict[str, str] = field(default_factory=dict)  # label -> case base its cases came from
 
 
 CURVES = ("return", "goals")
@@ -122,7 +123,13 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
         curves,
         {k: v.steps for k, v in curves.items()},
         record,
+        _case_bases_of(jobs),
     )
+
+
+def _case_bases_of(jobs: list) -> dict[str, str]:
+    """Per CB-HARL job's label, the case base it retrieved from."""
+    return {job.label: job.heuristic.case_base for job in jobs if job.heuristic.type == "cases"}
 
 
 def _value_baselines(exp: Experiment, source, target_to_source) -> tuple[dict | None, dict]:
@@ -237,9 +244,8 @@ def write_bag(exp: Experiment, outputs: RunOutputs, path: Path) -> Path:
         for label, curves in outputs.inprocess_curves.items():
             episodes = write_curves(bag, "/inprocess/agent/episode_stats", exp.name, label, curves, stamp)
             if curves.cases is not None:
-                case_base = exp.target_job(label).heuristic.case_base
-                write_case_usage(bag, "/inprocess/agent/case_usage", exp.name, label, case_base, curves.cases,
-                                 stamp + episodes)  # fmt: skip
+                write_case_usage(bag, "/inprocess/agent/case_usage", exp.name, label, outputs.case_base_of[label],
+                                 curves.cases, stamp + episodes)  # fmt: skip
     finally:
         bag.close()
     return path
