@@ -434,24 +434,11 @@ def _q_many(states, coder, num_actions, weights, out):
 
 
 @njit(cache=True)
-def _prior_many(states, vp, num_actions, out):
+def _prior_many(states, vp, out):
     point = np.empty(vp.projections.shape[1])
     src_feats = np.empty((vp.coder.action_terms.shape[0], vp.coder.num_tilings), dtype=np.int64)
     for k in range(states.shape[0]):
         _prior_row(states[k], vp, point, src_feats, out[k])
-
-
-def q_values(spec: TileCoderSpec, weights: np.ndarray, states: np.ndarray, vp: ValuePrior | None = None) -> np.ndarray:
-    """Q(s, .) of one weight vector (plus the value prior ``vp``, if any) at many states:
-    shape (len(states), A)."""
-    states = np.ascontiguousarray(np.atleast_2d(np.asarray(states, dtype=np.float64)))
-    out = np.empty((len(states), spec.num_actions))
-    _q_many(states, make_coder(spec), spec.num_actions, np.ascontiguousarray(weights, dtype=np.float64), out)
-    if vp is not None and len(vp.projections):
-        extra = np.empty_like(out)
-        _prior_many(states, vp, spec.num_actions, extra)
-        out += extra
-    return out
 
 
 def no_prior(coder: Coder) -> ValuePrior:
@@ -640,7 +627,15 @@ class TDAgent:
         return self.actions.copy()
 
     def q_values(self, states: np.ndarray, trial: int) -> np.ndarray:
-        """Q(s, .) of one trial's learned weights at many states: shape (len(states), A)."""
+        """Q(s, .) of one trial's learned weights (the value prior added, if any) at many states:
+        shape (len(states), A)."""
         if not 0 <= trial < self.num_trials:
             raise ValueError(f"trial {trial} out of range 0..{self.num_trials - 1}")
-        return q_values(self.spec, self.theta[trial], states, self.value_prior)
+        states = np.ascontiguousarray(np.atleast_2d(np.asarray(states, dtype=np.float64)))
+        out = np.empty((len(states), self.spec.num_actions))
+        _q_many(states, self.coder, self.spec.num_actions, self.theta[trial], out)
+        if len(self.value_prior.projections):
+            prior = np.empty_like(out)
+            _prior_many(states, self.value_prior, prior)
+            out += prior
+        return out
