@@ -40,7 +40,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -66,6 +66,8 @@ TARGETS = {
     "service_query_over_empty": ("<=", 2.0),
     # the full Fig. 8 (3 learners x 30 trials x 400 episodes x 6000 control steps = 216 M) in 90 min
     "humanoid_control_steps_per_s": (">=", 216e6 / 5400),
+    # issue 32: one learner on 30 robots, one core: 1 - learner / bare stepSimulation
+    "humanoid_non_physics_share": ("<=", 0.25),
 }
 AUTHORS_CPP_STEPS_PER_S = {"sarsa": 420e3, "l3": 305e3}  # issue 5, g++ -O2, one core (not run here)
 
@@ -94,14 +96,14 @@ def fmt_spread(d: dict, scale: float = 1.0, digits: int = 0) -> str:
     return f"{f.format(d['median'] / scale)} (best {f.format(d['best'] / scale)}, worst {f.format(d['worst'] / scale)})"
 
 
-def table2(episodes: int, reruns: int) -> dict:
+def table2(overrides: dict, reruns: int) -> dict:
     """The Table-2 experiment as ``l3 reproduce table2`` runs it, timed by its own stage timings.
 
     Then SARSA(λ) and L3-SARSA(λ) run ``reruns`` more times on the run's case bases and mapping;
     their agent-steps/s are the ``spread`` of all runs (the curves must come out identical each time).
     """
 
-    exp = Experiment(load_experiment("mountain_car", {"target": {"episodes": episodes}}))
+    exp = Experiment(load_experiment("mountain_car", overrides))
     t0 = time.perf_counter()
     outputs = run_inprocess(exp)
     out = {"wall_s": time.perf_counter() - t0, "learners": {}, **outputs.timings}
@@ -380,7 +382,7 @@ CARTPOLE_JOB = {  # a gymnasium environment as an L3 domain (its velocities unbo
 }  # fmt: skip
 
 
-def gymnasium_cartpole(repeats: int = 3) -> dict:
+def gymnasium_cartpole(repeats: int = 3, episodes: int = 60) -> dict:
     """What a gymnasium environment costs as an L3 domain: Q-learning on gym:CartPole-v1 (30
     trials, the lockstep runner: one Python env call per trial per step) in-process, agent-steps/s,
     beside gymnasium's own CartPole-v1 stepped alone (one env), env steps/s, in turns."""
@@ -388,7 +390,7 @@ def gymnasium_cartpole(repeats: int = 3) -> dict:
 
     from l3_agent.core.job import LearningJob, execute
 
-    job = LearningJob.from_dict(CARTPOLE_JOB)
+    job = LearningJob.from_dict({**CARTPOLE_JOB, "episodes": episodes})
     ours, alone = [], []
     actions = np.random.default_rng(0).integers(0, 2, 20_000)
     for _ in range(repeats):
@@ -424,21 +426,23 @@ def live_view(repeats: int = 3, seconds: float = 6.0) -> dict:
                                                   "domain_options": {"episode_s": seconds}}}))  # fmt: skip
     job = exp.target_job("Q-learning")
     runs: dict[str, list[float]] = {"off": [], "hooks": [], "live": []}
-    view = LiveView("bench", {job.label: job.trials})
-    try:
-        watches = {"off": None, "hooks": Watch(lambda label, batch: None, lambda label, shapes: None),
-                   "live": view.watch()}  # fmt: skip
-        run_job(replace(job, domain_options={**job.domain_options, "episode_s": 0.2}))  # warm-up
-        for _ in range(repeats):
-            for name, watch in watches.items():
+    hooks = Watch(lambda label, batch: None, lambda label, shapes: None)
+    run_job(replace(job, domain_options={**job.domain_options, "episode_s": 0.2}))  # warm-up
+    for _ in range(repeats):
+        for name in runs:
+            # a view takes each episode of a run once: every served run gets a view of its own
+            view = LiveView("bench", {job.label: job.trials}) if name == "live" else None
+            watch = view.watch() if view is not None else hooks if name == "hooks" else None
+            try:
                 on_episodes = None if watch is None else (lambda batch, w=watch: w.episodes(job.label, batch))
                 on_step = None if watch is None else scene_tap(lambda shapes, w=watch: w.scene(job.label, shapes),
                                                                watch.scene_trials, 20.0)  # fmt: skip
                 t0 = time.perf_counter()
                 result = run_job(job, on_episodes=on_episodes, on_step=on_step)
                 runs[name].append(float(result.curves.steps.sum()) / (time.perf_counter() - t0))
-    finally:
-        view.close()
+            finally:
+                if view is not None:
+                    view.close()
     out = {f"{k}_robot_steps_per_s": spread(v) for k, v in runs.items()}
     off = out["off_robot_steps_per_s"]["median"]
     out["hooks_ratio"] = out["hooks_robot_steps_per_s"]["median"] / off
@@ -446,6 +450,33 @@ def live_view(repeats: int = 3, seconds: float = 6.0) -> dict:
     log(f"live view: off {fmt_spread(out['off_robot_steps_per_s'], 1e3, 1)} k robot-steps/s; hooks only "
         f"{out['hooks_ratio']:.2f}x; served {out['live_ratio']:.2f}x")  # fmt: skip
     return out
+
+
+class _Replay:
+    """A domain that replays recorded steps of a real one (states, rewards, restarts): what the
+    learner costs per robot-step with no simulation under it."""
+
+    def __init__(self, env, steps: int, seed: int = 0):
+        rng = np.random.default_rng(seed)
+        self.num_trials, self.state_low, self.state_high = env.num_trials, env.state_low, env.state_high
+        self._max_steps = env.settings.max_steps  # every trial's episode is truncated there, as the domain's
+        self._start = env.reset(seed).states
+        self._steps = [env.step(a) for a in rng.integers(0, len(env.action_names), (steps, env.num_trials))]
+        self._k = 0
+
+    def reset(self, seed=None, **_):
+        from l3_sim.core.domain import ResetResult
+
+        self._k = 0
+        return ResetResult(self._start.copy())
+
+    def step(self, actions):
+        step = self._steps[self._k % len(self._steps)]
+        self._k += 1
+        moving = np.asarray(actions) >= 0
+        ends = moving & (self._k % self._max_steps == 0)
+        return replace(step, rewards=np.where(moving, step.rewards, 0.0), terminated=np.zeros_like(ends),
+                       truncated=ends)  # fmt: skip
 
 
 def humanoid(repeats: int = 3, seconds: float = 10.0) -> dict:
@@ -456,7 +487,10 @@ def humanoid(repeats: int = 3, seconds: float = 10.0) -> dict:
     fig8`` runs them on every core: all their robot steps over the slowest learner's time in its
     process (process start-up excluded). Beside it, in turns: one Q-learning learner alone
     (one process, one core), that world with random actions (no learner), and its bare
-    ``stepSimulation`` (motors held, no per-robot Python): the reference.
+    ``stepSimulation`` (motors held, no per-robot Python): the reference. Per robot-step beside
+    them: the state read (three PyBullet calls a robot) and the learner alone, on a replay of
+    recorded steps (``_Replay``: no simulation under it). Issue 32's headline is the share of a
+    learner's robot-step that is not physics, 1 - learner / bare (medians).
     """
     from l3_agent.core.job import execute
 
@@ -468,7 +502,8 @@ def humanoid(repeats: int = 3, seconds: float = 10.0) -> dict:
     jobs = [exp.target_job(label) for label in exp.labels]
     job = jobs[0]
     execute(replace(job, trials=2), make_domain(job.domain, 2, job.seed, **job.domain_options))  # JIT warm-up
-    runs: dict[str, list[float]] = {"fig8": [], "learner": [], "domain": [], "physics": []}
+    runs: dict[str, list[float]] = {"fig8": [], "learner": [], "domain": [], "physics": [], "read": [],
+                                    "learner_alone": []}  # fmt: skip
     for _ in range(repeats):
         timings: dict[str, float] = {}
         curves = inprocess.run_targets(jobs, outputs.case_bases, mapping, progress=False, timings=timings)
@@ -489,10 +524,24 @@ def humanoid(repeats: int = 3, seconds: float = 10.0) -> dict:
         for _ in range(200 * substeps):
             client.stepSimulation()
         runs["physics"].append(200 * env.num_trials / (time.perf_counter() - t0))
+        t0 = time.perf_counter()
+        for _ in range(200):
+            env._measure(range(env.num_trials))
+        runs["read"].append(200 * env.num_trials / (time.perf_counter() - t0))
+        replay = _Replay(env, 200)
+        t0 = time.perf_counter()
+        result = execute(job, replay)
+        runs["learner_alone"].append(float(result.curves.steps.sum()) / (time.perf_counter() - t0))
         env.close()
     out = {f"{k}_robot_steps_per_s": spread(v) for k, v in runs.items()}
     out["robots_per_world"] = job.trials
     out["learners"] = list(exp.labels)
+    us = {k: 1e6 / out[f"{k}_robot_steps_per_s"]["median"] for k in runs if k != "fig8"}
+    out["us_per_robot_step"] = {"physics": us["physics"], "state_read": us["read"],
+                                "domain_beyond_physics": us["domain"] - us["physics"],
+                                "learner_beyond_domain": us["learner"] - us["domain"],
+                                "learner_alone": us["learner_alone"], "learner": us["learner"]}  # fmt: skip
+    out["non_physics_share"] = 1.0 - us["physics"] / us["learner"]
     log("humanoid robot control steps/s: "
         + "; ".join(f"{k} {fmt_spread(out[f'{k}_robot_steps_per_s'], 1e3, 1)} k" for k in runs))  # fmt: skip
     return out
@@ -558,6 +607,12 @@ def write_markdown(path: Path, doc: dict, verdicts: list) -> None:
     ):  # fmt: skip
         lines.append(f"| {text} | {d['median'] / scale:.1f}{unit} | {d['best'] / scale:.1f}{unit} | "
                      f"{d['worst'] / scale:.1f}{unit} | – |")  # fmt: skip
+    b = doc["humanoid"]["us_per_robot_step"]
+    lines.append(
+        "| humanoid µs per robot-step (medians): bare physics / state read / domain beyond physics / learner "
+        f"beyond the domain / learner alone on replayed steps | {b['physics']:.1f} / {b['state_read']:.1f} / "
+        f"{b['domain_beyond_physics']:.1f} / {b['learner_beyond_domain']:.1f} / {b['learner_alone']:.1f} | – | – | – |"
+    )
     r = doc["ratios"]
     lines.append(
         f"| per core: SARSA(λ) / L3-SARSA(λ) over the authors' one-core C++ figure (420 k / 305 k steps/s) | "
@@ -566,17 +621,53 @@ def write_markdown(path: Path, doc: dict, verdicts: list) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
+@dataclass(frozen=True)
+class Sizes:
+    """How much each figure runs: the full benchmark, ``--quick`` and ``--smoke`` (every figure's
+    code path at tiny sizes, for the suite: its figures mean nothing)."""
+
+    repeats: int
+    cpp_episodes: int
+    case_sizes: tuple[int, ...]
+    case_repeats: int
+    acrobot_episodes: int
+    cartpole_episodes: int
+    live_seconds: float
+    table2_overrides: dict
+    table2_reruns: int
+    humanoid_seconds: float
+    graph: tuple[int, int, int, int]  # rounds, episodes per run, steps per episode, service calls
+    ray_flag: str
+
+
+SIZES = {
+    "full": Sizes(3, 300, (500, 10_000, 100_000, 1_000_000), 2000, 300, 60, 6.0, {"target": {"episodes": 1000}}, 2,
+                  120.0, (5, 2, 1500, 1000), ""),
+    "quick": Sizes(2, 300, (500, 10_000, 100_000), 500, 100, 60, 6.0, {"target": {"episodes": 100}}, 1, 20.0,
+                   (3, 2, 1500, 300), "--quick"),
+    "smoke": Sizes(1, 5, (500, 2000), 20, 3, 3, 0.5, {"trials": 2, "source": {"episodes": 3},
+                   "mapping": {"iterations": 2000}, "target": {"episodes": 3}}, 1, 0.5, (1, 1, 50, 10), "--smoke"),
+}  # fmt: skip
+SECTIONS = ("one_core", "mapping", "queries", "acrobot", "cartpole", "live", "table2", "humanoid", "graph")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="100 target episodes, fewer repeats")
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="100 target episodes, fewer repeats")
+    size.add_argument("--smoke", action="store_true", help="every figure's code path at tiny sizes (the suite's check)")
     parser.add_argument("--no-graph", action="store_true", help="skip the ROS graph figures")
     parser.add_argument(
         "--graph-only", action="store_true", help="only the ROS graph figures, printed; nothing written"
     )
+    parser.add_argument("--only", metavar="SECTION[,SECTION]", help=f"only these sections ({', '.join(SECTIONS)}), "
+                        "their figures printed as JSON; nothing written")  # fmt: skip
     parser.add_argument("--out", type=Path, default=HERE / "latest.json")
     args = parser.parse_args(argv)
+    z = SIZES["smoke" if args.smoke else "quick" if args.quick else "full"]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     if args.graph_only:
-        g = graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
+        g = graph(*z.graph)
         for key, value, sp in (("graph_tick_ratio", g["tick_ratio"], g["tick_ratio_spread"]),
                                ("graph_recorder_tick_ratio", g["recorder_ratio_spread"]["median"],
                                 g["recorder_ratio_spread"])):  # fmt: skip
@@ -586,27 +677,47 @@ def main(argv: list[str] | None = None) -> int:
                 f"{key}: {value:.2f} (best {sp['best']:.2f}, worst {sp['worst']:.2f}); target {op} {target} ({verdict})"
             )
         return 0
-    episodes = 100 if args.quick else 1000
-    sizes = [500, 10_000, 100_000] if args.quick else [500, 10_000, 100_000, 1_000_000]
+    sections = {
+        "one_core": lambda: side_by_side(z.cpp_episodes, z.repeats),
+        "mapping": lambda: mapping_time(1 if args.smoke else 5),
+        "queries": lambda: case_queries(list(z.case_sizes), z.case_repeats),
+        "acrobot": lambda: acrobot(z.repeats, z.acrobot_episodes),
+        "cartpole": lambda: gymnasium_cartpole(z.repeats, z.cartpole_episodes),
+        "live": lambda: live_view(z.repeats, z.live_seconds),
+        "table2": lambda: table2(z.table2_overrides, z.table2_reruns),
+        "humanoid": lambda: humanoid(z.repeats, z.humanoid_seconds),
+        "graph": lambda: graph(*z.graph),
+    }
+    if args.only:
+        chosen = args.only.split(",")
+        unknown = sorted(set(chosen) - set(sections))
+        if unknown:
+            parser.error(f"unknown section(s) {unknown}; expected some of {sorted(sections)}")
+        for name in chosen:
+            print(json.dumps({name: sections[name]()}, indent=1, ensure_ascii=False, default=float))
+        return 0
 
     log("side by side with C++, one trial on one core ...")
-    one_core = side_by_side(300)
+    one_core = sections["one_core"]()
     log("Hebbian mapping, 100k iterations ...")
-    map_s = mapping_time()
+    map_s = sections["mapping"]()
     log("case queries ...")
-    queries = case_queries(sizes, 500 if args.quick else 2000)
+    queries = sections["queries"]()
     log("Experiment 2: the Acrobot and the humanoid ...")
-    acro = acrobot(2 if args.quick else 3, 100 if args.quick else 300)
+    acro = sections["acrobot"]()
     log("a gymnasium environment as a domain: CartPole-v1 ...")
-    cartpole = gymnasium_cartpole(2 if args.quick else 3)
+    cartpole = sections["cartpole"]()
     log("the live view's cost ...")
-    live = live_view(2 if args.quick else 3)
-    log(f"Table-2 experiment, 30 trials x {episodes} episodes ...")
-    t2 = table2(episodes, 1 if args.quick else 2)  # before the humanoid, which would raise the peak RSS
-    hum = humanoid(2 if args.quick else 3, 20.0 if args.quick else 120.0)
-    g = {} if args.no_graph else graph(3 if args.quick else 5, 2, 1500, 300 if args.quick else 1000)
+    live = sections["live"]()
+    episodes = z.table2_overrides["target"]["episodes"]
+    log(f"Table-2 experiment, {episodes} target episodes ...")
+    t2 = sections["table2"]()  # before the humanoid, which would raise the peak RSS
+    hum = sections["humanoid"]()
+    g = {} if args.no_graph else sections["graph"]()
     log("an experiment's trials as Ray shards (bench/ray_shards.py, its own process and table) ...")
-    subprocess.run([sys.executable, str(HERE / "ray_shards.py"), *(["--quick"] if args.quick else [])], check=True)
+    ray_out = args.out.with_name("ray_shards.json") if args.smoke else HERE / "ray_shards.json"
+    subprocess.run([sys.executable, str(HERE / "ray_shards.py"), *([z.ray_flag] if z.ray_flag else []),
+                    "--out", str(ray_out)], check=True)  # fmt: skip
 
     sarsa_spread = t2["learners"]["SARSA(λ)"]["spread_steps_per_s"]
     l3_spread = t2["learners"]["L3-SARSA(λ)"]["spread_steps_per_s"]
@@ -674,6 +785,13 @@ def main(argv: list[str] | None = None) -> int:
             hum["fig8_robot_steps_per_s"],
             "humanoid_control_steps_per_s",
             (1e3, 1, " k"),
+        ),
+        (
+            "humanoid non-physics share of a learner's robot-step (1 - learner / bare, one core, 30 robots)",
+            hum["non_physics_share"],
+            None,
+            "humanoid_non_physics_share",
+            None,
         ),
     ]
     for m in ("500", "1000000"):

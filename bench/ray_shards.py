@@ -39,6 +39,7 @@ from l3_bringup.provenance import git_commit  # noqa: E402
 FIG8_LEARNERS = ("Q-learning", "HAQL", "L3-Q")
 # the source and mapping stages only have to give the target stage its 500 cases and a mapping
 SMALL_SOURCE = {"source": {"episodes": 300, "domain_options": {"max_steps": 2000}}, "mapping": {"iterations": 2000}}
+TINY_SOURCE = {"source": {"episodes": 3, "domain_options": {"max_steps": 200}}, "mapping": {"iterations": 500}}
 
 
 class _Workers:
@@ -75,7 +76,7 @@ def _target_s(exp: Experiment, address: str | None, shards: int | None = None, w
     return outputs.timings["target_learning_s"]
 
 
-def overhead(repeats: int) -> dict:
+def overhead(repeats: int, episodes: int = 5000) -> dict:
     """Seconds per shard (one trial per shard) and microseconds per episode that Ray adds to a
     mountain-car target stage of one-step episodes, against the same stage in process."""
     base = {"trials": 16, "source": {"episodes": 5, "domain_options": {"max_steps": 200}},
@@ -83,7 +84,6 @@ def overhead(repeats: int) -> dict:
             "algorithms": {"SARSA(λ)": {"heuristic": {"type": "none"}}}}  # fmt: skip
     per_trial = Experiment(load_experiment("mountain_car", {**base, "target": {"episodes": 1,
                                            "domain_options": {"max_steps": 1}}}))  # fmt: skip
-    episodes = 5000
     per_episode = Experiment(load_experiment("mountain_car", {**base, "trials": 2, "target": {
         "episodes": episodes, "domain_options": {"max_steps": 1}}}))  # fmt: skip
     runs: dict[str, list[float]] = {k: [] for k in ("trial_local", "trial_ray", "episode_local", "episode_ray")}
@@ -102,10 +102,10 @@ def overhead(repeats: int) -> dict:
             **{f"{k}_s": spread(v, higher_is_better=False) for k, v in runs.items()}}  # fmt: skip
 
 
-def fig8_target(repeats: int, trials: int, episode_s: float) -> dict:
+def fig8_target(repeats: int, trials: int, episode_s: float, source: dict = SMALL_SOURCE) -> dict:
     """Robot-steps/s of Fig. 8's target stage on 1 and 2 one-CPU Ray workers and in process on
     1 and 2 threads, in turns."""
-    settings = load_experiment("humanoid", {**SMALL_SOURCE, "trials": trials, "target": {
+    settings = load_experiment("humanoid", {**source, "trials": trials, "target": {
         "episodes": 1, "domain_options": {"episode_s": episode_s}}})  # fmt: skip
     settings["algorithms"] = {label: settings["algorithms"][label] for label in FIG8_LEARNERS}
     exp = Experiment(settings)
@@ -162,18 +162,24 @@ def markdown(doc: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def measure(quick: bool = False) -> dict:
+def measure(quick: bool = False, smoke: bool = False) -> dict:
+    """Both figures; ``quick``: fewer repeats and robots; ``smoke``: every code path at tiny sizes."""
     import platform
 
-    repeats = 2 if quick else 3
-    trials, episode_s = (4, 20.0) if quick else (10, 120.0)
+    repeats = 1 if smoke else 2 if quick else 3
+    trials, episode_s = (2, 0.5) if smoke else (4, 20.0) if quick else (10, 120.0)
+    episodes = 50 if smoke else 5000
     doc = {"date": time.strftime("%Y-%m-%d %H:%M:%S %Z"), "git_commit": git_commit(), "quick": quick,
-           "repeats": repeats, "overhead_episodes": 5000,
+           "smoke": smoke, "repeats": repeats, "overhead_episodes": episodes,
            "machine": {"cpus": os.cpu_count(), "processor": platform.processor() or platform.machine()}}  # fmt: skip
     print("ray shards: overhead ...", file=sys.stderr, flush=True)
-    doc["overhead"] = overhead(repeats)
+    doc["overhead"] = overhead(repeats, episodes)
     print("ray shards: Fig. 8's target stage on 1 and 2 workers ...", file=sys.stderr, flush=True)
-    doc["fig8_target"] = {"trials": trials, "episode_s": episode_s, **fig8_target(repeats, trials, episode_s)}
+    doc["fig8_target"] = {
+        "trials": trials,
+        "episode_s": episode_s,
+        **fig8_target(repeats, trials, episode_s, TINY_SOURCE if smoke else SMALL_SOURCE),
+    }
     f = doc["fig8_target"]
     print(f"ray shards: overhead {fmt_spread(doc['overhead']['per_shard_s'], 1e-3)} ms per shard, "
           f"{fmt_spread(doc['overhead']['per_episode_us'], 1, 1)} us per episode; Fig. 8 target: 1 worker "
@@ -184,10 +190,12 @@ def measure(quick: bool = False) -> dict:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="2 repeats, 4 robots for 20 s")
+    size = parser.add_mutually_exclusive_group()
+    size.add_argument("--quick", action="store_true", help="2 repeats, 4 robots for 20 s")
+    size.add_argument("--smoke", action="store_true", help="1 repeat, 2 robots for 0.5 s (the suite's check)")
     parser.add_argument("--out", type=Path, default=HERE / "ray_shards.json")
     args = parser.parse_args(argv)
-    doc = measure(args.quick)
+    doc = measure(args.quick, args.smoke)
     args.out.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n")
     text = markdown(doc)
     args.out.with_suffix(".md").write_text(text)

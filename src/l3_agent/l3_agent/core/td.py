@@ -482,17 +482,18 @@ class TDAgent:
             int(settings.max_traces),
         )
         noise = settings.initial_weight_noise
-        theta = np.zeros((n, m))
+        # zeros in the weights' own type: the pages no tile ever touches are never allocated
+        theta = np.zeros((n, m), dtype=settings.weight_dtype)
         if noise > 0:  # the rows first_trial.. of one (first_trial + n, m) uniform draw
             rng = np.random.default_rng(seed)
             rng.bit_generator.advance(first_trial * m)  # one 64-bit draw per double
-            theta = rng.uniform(-noise, noise, (n, m))
+            theta = rng.uniform(-noise, noise, (n, m)).astype(settings.weight_dtype)
         self.value_prior = no_prior(self.coder) if value_prior is None else value_prior
         vp = self.value_prior
         if vp.action_maps.shape[0] and vp.action_maps.shape[1] != a:
             raise ValueError(f"the value prior maps {vp.action_maps.shape[1]} actions, the learner has {a}")
         self._learners = Learners(
-            theta=theta.astype(settings.weight_dtype),
+            theta=theta,
             feats=np.zeros((n, a, t), dtype=np.uint32),  # unsigned: no negative-index wraparound
             q=np.zeros((n, a), dtype=settings.weight_dtype),
             actions=np.zeros(n, dtype=np.int64),

@@ -304,14 +304,15 @@ class Humanoid:
         self._spacing = s.robot_spacing  # m between robots along y (they never touch: collisions are filtered)
         self._legs = 1 if s.legs == "merged" else 2  # joints: hip, knee, ankle per leg
         self._motor_joints = list(range(3 * self._legs))
+        self._force = s.joint_force * (2 // self._legs)  # a merged leg's motor drives both legs
 
         limits = np.array([JOINT_LIMITS_DEG[j] for j in JOINTS]) * DEG
         self._low, self._high = limits[:, 0], limits[:, 1]
         self.state_low = np.array([self._low[2], self._low[1], self._low[0], -np.pi, -50.0])
         self.state_high = np.array([self._high[2], self._high[1], self._high[0], np.pi, 50.0])
-        # per action the joint it moves (-1: none) and by how much (rad), as Python numbers
-        self._action_joint = [ACTION_DELTAS[a][0] if a in ACTION_DELTAS else -1 for a in ACTION_NAMES]
-        self._action_delta = [ACTION_DELTAS[a][1] * DEG if a in ACTION_DELTAS else 0.0 for a in ACTION_NAMES]
+        # per action the joint it moves (-1: none) and by how much (rad)
+        self._action_joint = np.array([ACTION_DELTAS[a][0] if a in ACTION_DELTAS else -1 for a in ACTION_NAMES])
+        self._action_delta = np.array([ACTION_DELTAS[a][1] * DEG if a in ACTION_DELTAS else 0.0 for a in ACTION_NAMES])
         self.reset(seed)
 
     # -- model -------------------------------------------------------------------------------
@@ -453,15 +454,17 @@ class Humanoid:
             if not s.start_outside_goal or abs(lean_deg) > s.goal_pitch_deg:
                 return lean_deg * DEG
 
-    def _command(self, i: int, joints=range(3)) -> None:
-        """Send robot ``i``'s target angles of ``joints`` (indices into ``JOINTS``, each leg) to its motors."""
-        s = self.settings
-        force = s.joint_force * (2 // self._legs)  # a merged leg's motor drives both legs
+    def _command(self, i: int) -> None:
+        """Send robot ``i``'s target angles of every joint to its motors."""
+        for j in range(3):
+            self._motor_to(i, j, float(self._targets[i, j]))
+
+    def _motor_to(self, i: int, joint: int, target: float) -> None:
+        """Robot ``i``'s motor of ``joint`` (an index into ``JOINTS``, each leg) to ``target`` rad."""
+        body, control, gain = self._robots[i], self._pb.POSITION_CONTROL, self.settings.joint_gain
         for leg in range(0, 3 * self._legs, 3):
-            for j in joints:
-                # positional: targetPosition, targetVelocity, force, positionGain
-                self._motor(self._robots[i], leg + j, self._pb.POSITION_CONTROL, self._targets[i, j], 0.0, force,
-                            s.joint_gain)  # fmt: skip
+            # positional: targetPosition, targetVelocity, force, positionGain
+            self._motor(body, leg + joint, control, target, 0.0, self._force, gain)
 
     def _measure(self, trials) -> None:
         """Read the state (joint angles, torso pitch and pitch rate) and torso height of ``trials``.
@@ -470,12 +473,13 @@ class Humanoid:
         asin(-2 (x z - w y)) of the torso quaternion, computed for all trials at once.
         """
         trials = np.asarray(trials, dtype=np.int64)
+        robots, joints, pose, velocity = self._robots, self._joint_states, self._base_pose, self._base_velocity
         rows = []  # per trial: ankle, knee, hip, pitch rate, height, quaternion x, y, z, w
         for i in trials.tolist():
-            body = self._robots[i]
-            hip, knee, ankle = self._joint_states(body, (0, 1, 2))
-            pos, quat = self._base_pose(body)
-            rows.append((ankle[0], knee[0], hip[0], self._base_velocity(body)[1][1], pos[2], *quat))
+            body = robots[i]
+            hip, knee, ankle = joints(body, (0, 1, 2))
+            pos, quat = pose(body)
+            rows.append((ankle[0], knee[0], hip[0], velocity(body)[1][1], pos[2], *quat))
         m = np.array(rows)
         x, y, z, w = m[:, 5:].T
         pitch = np.arcsin(np.clip(-2.0 * (x * z - w * y), -1.0, 1.0))
@@ -494,12 +498,15 @@ class Humanoid:
         acts = validate_actions(actions, self.num_trials, len(ACTION_NAMES))
         n, s = self.num_trials, self.settings
         moving = np.flatnonzero(acts >= 0)
-        for i in moving:
-            joint = self._action_joint[acts[i]]
-            if joint >= 0:
-                self._targets[i, joint] = min(max(self._targets[i, joint] + self._action_delta[acts[i]],
-                                                  self._low[joint]), self._high[joint])  # fmt: skip
-                self._command(int(i), (joint,))
+        joints = np.where(acts >= 0, self._action_joint[acts], -1)
+        rows = np.flatnonzero(joints >= 0)
+        if len(rows):  # the moved targets, clipped to the joints' limits, sent to their motors
+            cols = joints[rows]
+            targets = np.minimum(np.maximum(self._targets[rows, cols] + self._action_delta[acts[rows]],
+                                            self._low[cols]), self._high[cols])  # fmt: skip
+            self._targets[rows, cols] = targets
+            for i, joint, target in zip(rows.tolist(), cols.tolist(), targets.tolist(), strict=True):
+                self._motor_to(i, joint, target)
         for _ in range(s.physics_steps):
             self._step_world()
         self._measure(range(n))
