@@ -303,3 +303,54 @@ def test_adaptive_credit_follows_its_equation_by_hand():
     assert stats.mean_return_after_use[0] == -42.0 and stats.weight[0] == 0.0
     with pytest.raises(ValueError, match="credit rule"):
         HeuristicSchedule(credit="td")
+
+
+class RestartingCorridor:
+    """One trial, one action: from 0.5 a fall (reward -1) restarts the trial at 5.5 inside the
+    episode; from there 6.5 (-1), then +1 as the 3-step episode is truncated at 7.5."""
+
+    num_trials = 1
+
+    def reset(self, seed=None):
+        from l3_sim.core.domain import ResetResult
+
+        self.k = 0
+        return ResetResult(np.array([[0.5]]))
+
+    def step(self, actions):
+        from l3_sim.core.domain import StepResult
+
+        self.k += 1
+        final, state, reward = {1: (1.5, 5.5, -1.0), 2: (6.5, 6.5, -1.0), 3: (7.5, 0.5, 1.0)}[self.k]
+        if self.k == 3:
+            self.k = 0
+        no = np.zeros(1, dtype=bool)
+        return StepResult(np.array([[state]]), np.array([[final]]), np.array([reward]), no, no | (final == 7.5))
+
+
+@pytest.mark.parametrize(
+    ("restart_return", "expected"),
+    [
+        # episode 1: delta_A = -1 + 0.9 Q(B) - Q(A) = -1 -> A = -0.5; B: -1 -> -0.5; D: +1 -> 0.5.
+        # episode 2: delta_A = -1 + 0.9 (-0.5) - (-0.5) = -0.95 -> A = -0.975;
+        # delta_B = -1 + 0.9 (0.5) + 0.5 = -0.05 -> B = -0.525; delta_D = 1 - 0.5 -> D = 0.75
+        ("episode", {0.5: -0.975, 5.5: -0.525, 6.5: 0.75}),
+        # the restart ends the attempt: delta_A = -1 - Q(A): -1 -> -0.5, then -0.5 -> A = -0.75
+        ("attempt", {0.5: -0.75, 5.5: -0.525, 6.5: 0.75}),
+    ],
+)
+def test_the_return_across_a_restart_by_hand(restart_return, expected):
+    """runner docstring: with ``episode`` the transition into a restart bootstraps at the new
+    start, r + gamma max_b Q(s_restart, b); with ``attempt`` it is terminal (alpha 0.5, gamma 0.9,
+    Q-learning, one action, one tiling of width 1: each state its own tile, theta = 0 at start)."""
+    spec = TileCoderSpec(1, 4096, (1.0,), 1)
+    tiles = features(spec, np.array([[0.5], [1.5], [5.5], [6.5], [7.5]]))[:, 0, 0]
+    assert len(set(tiles.tolist())) == 5  # no two states share a tile
+    agent = TDAgent(spec, TDSettings(algorithm="q_learning", alpha=0.5, gamma=0.9), 1, seed=0)
+    curves = run_learning(RestartingCorridor(), agent, 2, restart_return=restart_return)
+    assert curves.returns.tolist() == [[-1.0, -1.0]] and curves.steps.tolist() == [[3, 3]]  # the episode goes on
+    got = {s: float(agent.q_values(np.array([[s]]), 0)[0, 0]) for s in expected}
+    assert got == pytest.approx(expected, abs=1e-12)
+    assert agent.q_values(np.array([[1.5]]), 0)[0, 0] == 0.0  # the fall's state is never learned from
+    with pytest.raises(ValueError, match="restart_return"):
+        run_learning(RestartingCorridor(), agent, 1, restart_return="goal")

@@ -5,9 +5,16 @@
 batch run passes the cores themselves, so both produce identical episodes for one seed.
 Trials reset on their own; a trial that has finished its episodes is held (action -1). A trial
 the domain restarts inside a continuing episode (``final_states`` != ``states`` without an end:
-the humanoid after reaching equilibrium or falling) ends an attempt for the learner (a terminal
-transition, traces cleared, a first action at the new state) while the episode's return and
-length go on.
+the humanoid after reaching equilibrium or falling) goes on as ``restart_return`` says:
+
+* ``episode`` (the default): the learner's return is the episode's, which goes on across the
+  restart, as the curve counts it (Fig. 8: goals per 120 s episode). The transition into the
+  restart is an ordinary one whose next state is the new start: the TD target is
+  ``r + gamma Q(s_restart, a')`` (``max_b Q(s_restart, b)`` for Q-learning; Eqs. 1-2) and the
+  traces go on.
+* ``attempt``: the restart ends the learner's attempt (a terminal transition ``delta = r -
+  Q(s, a)``, traces cleared, a first action at the new state) while the episode's return and
+  length go on. With -1 a step, a quick fall is then worth more to the learner than a slow goal.
 """
 
 from __future__ import annotations
@@ -47,6 +54,7 @@ def _stepper(env: Environment, meanwhile: Callable[[], None]) -> Callable[[np.nd
 
 
 CURVE_KEYS = ("returns", "steps", "xi", "heuristic_fraction")
+RESTART_RETURNS = ("episode", "attempt")
 
 
 @dataclass
@@ -109,12 +117,16 @@ def run_learning(
     on_episodes: Callable[[EpisodeBatch], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     on_step: Callable[[Environment], None] | None = None,
+    restart_return: str = "episode",
 ) -> LearningCurves:
-    """Learn ``episodes`` episodes in every trial of ``env`` (the module docstring);
-    ``on_episodes`` gets the episodes each tick ended, ``on_step`` the environment after each
-    tick (an observer: a live view draws it)."""
+    """Learn ``episodes`` episodes in every trial of ``env`` (the module docstring, also for
+    ``restart_return``); ``on_episodes`` gets the episodes each tick ended, ``on_step`` the
+    environment after each tick (an observer: a live view draws it)."""
     if episodes < 1:
         raise ValueError("episodes must be >= 1")
+    if restart_return not in RESTART_RETURNS:
+        raise ValueError(f"unknown restart_return {restart_return!r}; expected one of {RESTART_RETURNS}")
+    attempts = restart_return == "attempt"
     n = agent.num_trials
     sched = ScheduleState(schedule or HeuristicSchedule(), n)
     kind = heuristic.kind if heuristic is not None else "advantage"
@@ -176,21 +188,23 @@ def run_learning(
         terminated = np.asarray(result.terminated, dtype=bool)
         ended = active & (terminated | np.asarray(result.truncated, dtype=bool))
         # a trial the domain restarted inside a continuing episode (the humanoid after a goal or
-        # a fall): for the learner the attempt ended there (no bootstrap across the restart), and
-        # it starts afresh from the new state; the episode's return and length go on
+        # a fall): with ``episode`` its transition leads into the new start (bootstrapped there);
+        # with ``attempt`` the attempt ends (no bootstrap) and it starts afresh from the new state.
+        # Either way the episode's return and length go on
         states = np.asarray(result.states)
         restarted = active & ~ended & (final != states).any(axis=1)
-        stops = terminated | restarted
+        stops = terminated | restarted if attempts else terminated
+        following = final if attempts else np.where(restarted[:, None], states, final)
         total += np.where(active, result.rewards, 0.0)
         length += active
         going = active & ~stops
-        mask = mask_for(final, going)
+        mask = mask_for(following, going)
         sched.note_cases(active & stops, np.full(n, -1, dtype=np.int64))
-        agent.step(active, result.rewards, stops, final, mask, kind, sched.xi_now, sched.eta,
+        agent.step(active, result.rewards, stops, following, mask, kind, sched.xi_now, sched.eta,
                    deviation=sched.rule.deviation, defer_update=True)  # fmt: skip
         follows, deviated, q_favoured, q_taken = choices(mask)
         sched.credit(active, agent.deltas, going & follows, going & deviated, q_favoured, q_taken)
-        if restarted.any():
+        if attempts and restarted.any():
             start(restarted, states)
         if not ended.any():
             continue
