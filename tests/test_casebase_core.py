@@ -357,3 +357,48 @@ def test_import_names_the_line_of_a_malformed_file(tmp_path):
     with pytest.raises(ValueError, match=re.escape("line 3: unknown action 'up'")):
         import_file(unknown, action_names=("left", "neutral", "right"))
     assert len(import_file(unknown)) == 2  # the file's own action names
+
+
+@pytest.mark.parametrize("construction", ["argmax", "non_worst", "best_q", "argmin"])
+def test_a_sample_whose_actions_all_tie_is_never_a_case(construction):
+    """construction docstring: a state with Q equal for every action (never visited) has no
+    best or worst action. Before this rule argmax named action 0 its best and argmin and
+    non_worst named action 0 its worst at such states."""
+    from l3_casebase.core import build_case_base
+    from l3_casebase.core.construction import required_samples
+
+    rng = np.random.default_rng(3)
+    need = required_samples(construction, 20, "code")
+    m = 3 * need
+    states = rng.uniform(-1, 1, (m, 2))
+    values = rng.normal(size=(m, 3))
+    tied = rng.random(m) < 0.6
+    values[tied] = 0.0  # unvisited: every action 0
+    cb = build_case_base(name="t", construction=construction, num_cases=20, states=states, values=values,
+                         source_domain="d", state_names=("a", "b"), action_names=("x", "y", "z"), seed=1,
+                         best_q_variant="code")  # fmt: skip
+    informative = {tuple(s) for s in states[~tied]}
+    assert all(tuple(p) in informative for p in cb.problems)
+    assert cb.metadata["tied_samples_skipped"] == int(tied.sum())
+    values[:] = 0.0
+    with pytest.raises(ValueError, match=r"do not all tie|kept 0"):
+        build_case_base(name="t", construction=construction, num_cases=20, states=states, values=values,
+                        source_domain="d", state_names=("a", "b"), action_names=("x", "y", "z"), seed=1,
+                        best_q_variant="code")  # fmt: skip
+
+
+def test_the_sampler_draws_on_past_tied_states_from_one_stream():
+    from l3_agent.core.job import MAX_SAMPLE_DRAWS, informative_samples, sample_states
+
+    low, high = np.array([0.0, 0.0]), np.array([1.0, 1.0])
+
+    def values_of(states):  # visited only where x < 0.3: elsewhere every action 0
+        return np.where(states[:, :1] < 0.3, states[:, :1] + np.array([[0.0, 1.0]]), 0.0)
+
+    states, values, drawn = informative_samples(low, high, 50, 7, values_of)
+    assert len(states) == 50 and (states[:, 0] < 0.3).all() and drawn % 50 == 0 and drawn > 50
+    stream = sample_states(low, high, drawn, 7)  # the same draws as one uniform stream
+    np.testing.assert_array_equal(states, stream[stream[:, 0] < 0.3][:50])
+    np.testing.assert_array_equal(values, values_of(states))
+    with pytest.raises(ValueError, match=f"only 0 of {MAX_SAMPLE_DRAWS * 5} sampled states"):
+        informative_samples(low, high, 5, 7, lambda s: np.zeros((len(s), 3)))

@@ -14,7 +14,7 @@ from dataclasses import asdict, dataclass, field, fields
 import numpy as np
 
 from l3_agent.core.heuristics import HAND_CODED_RULES, CaseHeuristic, Retriever, StateRuleHeuristic
-from l3_agent.core.runner import EpisodeBatch, LearningCurves, run_learning
+from l3_agent.core.runner import RESTART_RETURNS, EpisodeBatch, LearningCurves, run_learning
 from l3_agent.core.schedule import HeuristicSchedule
 from l3_agent.core.td import TDAgent, TDSettings
 from l3_agent.core.tile_coding import TileCoderSpec
@@ -92,6 +92,9 @@ class LearningJob:
     # the experiment's index of this job's trial 0: a shard of trials k..k+trials-1 has k, and
     # its learners and domain draw and move as those trials do in the whole job
     first_trial: int = 0
+    # what the learner's return is after a restart inside an episode (``runner``): ``episode``
+    # (it goes on: bootstrap into the new start) | ``attempt`` (the restart ends it)
+    restart_return: str = "episode"
 
     @classmethod
     def from_dict(cls, data: dict) -> LearningJob:
@@ -126,6 +129,7 @@ class LearningJob:
             label=str(data.pop("label", "")),
             transfer=_value_transfer(data.pop("transfer", None)),
             first_trial=int(data.pop("first_trial", 0)),
+            restart_return=str(data.pop("restart_return", "episode")),
         )
         if data:
             raise ValueError(f"learning job: unknown key(s) {sorted(data)}")
@@ -133,6 +137,8 @@ class LearningJob:
             raise ValueError("trials and episodes must be >= 1")
         if job.first_trial < 0:
             raise ValueError(f"first_trial must be >= 0, got {job.first_trial}")
+        if job.restart_return not in RESTART_RETURNS:
+            raise ValueError(f"restart_return must be one of {RESTART_RETURNS}, got {job.restart_return!r}")
         return job
 
 
@@ -171,10 +177,43 @@ class JobResult:
     case_samples: list[tuple[CaseBuildSpec, np.ndarray, np.ndarray]] = field(default_factory=list)
 
 
+# a draw of sampled states is the build's ``samples`` states; at most this many draws are made
+# while looking for states whose actions do not all tie
+MAX_SAMPLE_DRAWS = 100
+
+
 def sample_states(low: np.ndarray, high: np.ndarray, count: int, seed: int) -> np.ndarray:
     """``count`` states uniform over the box [low, high] (the authors' case sampling)."""
     rng = np.random.default_rng(seed)
     return rng.uniform(np.asarray(low), np.asarray(high), (count, len(low)))
+
+
+def informative_samples(
+    low: np.ndarray, high: np.ndarray, count: int, seed: int, values_of: Callable[[np.ndarray], np.ndarray]
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """``count`` states uniform over [low, high] whose values ``values_of(states)`` (M, A) do
+    not all tie, in sampling order, with their values and the number of states drawn.
+
+    A state whose actions all tie (a cell the source learner never visited: Q = 0 for every
+    action) has no best and no worst action, so it carries no knowledge for a case. States are
+    drawn from one stream, ``count`` at a time (the first draw is ``sample_states``'s), until
+    ``count`` informative ones are kept; after ``MAX_SAMPLE_DRAWS`` draws it raises ValueError.
+    """
+    rng = np.random.default_rng(seed)
+    low, high = np.asarray(low), np.asarray(high)
+    kept_states, kept_values, kept, drawn = [], [], 0, 0
+    while kept < count:
+        if drawn >= MAX_SAMPLE_DRAWS * count:
+            raise ValueError(f"only {kept} of {drawn} sampled states have actions that do not all tie (the source "
+                             f"learner left the rest of its state box unvisited); {count} are needed")  # fmt: skip
+        states = rng.uniform(low, high, (count, len(low)))
+        values = np.asarray(values_of(states))
+        drawn += count
+        untied = values.max(axis=1) > values.min(axis=1)
+        kept_states.append(states[untied])
+        kept_values.append(values[untied])
+        kept += int(untied.sum())
+    return np.concatenate(kept_states)[:count], np.concatenate(kept_values)[:count], drawn
 
 
 def make_heuristic(job: LearningJob, retriever: Retriever | None, mapping: np.ndarray | None):
@@ -207,12 +246,14 @@ def execute(
     after every tick (``runner.run_learning``).
 
     For each ``job.build_cases`` entry, also returns ``entry.samples`` states sampled uniformly
-    over the env's bounds with Q(s, .) of the chosen trial, for the case-base build.
+    over the env's bounds whose actions do not all tie (``informative_samples``) with Q(s, .)
+    of the chosen trial, for the case-base build.
     """
     check_case_box(job, env)
     agent = make_agent(job)
     heuristic = make_heuristic(job, retriever, mapping)
-    curves = run_learning(env, agent, job.episodes, heuristic, job.schedule, on_episodes, should_stop, on_step)
+    curves = run_learning(env, agent, job.episodes, heuristic, job.schedule, on_episodes, should_stop, on_step,
+                          job.restart_return)  # fmt: skip
     return JobResult(curves, agent, case_samples(job, env, agent))
 
 
@@ -244,7 +285,8 @@ def case_samples(job: LearningJob, env, agent: TDAgent) -> list[tuple[CaseBuildS
     for build in job.build_cases:
         if build.samples < 1:
             raise ValueError(f"build_cases {build.name!r}: samples must be >= 1")
-        states = sample_states(low, high, build.samples, build.seed)
         trial = build.trial if build.trial >= 0 else job.trials + build.trial
-        out.append((build, states, agent.q_values(states, trial)))
+        states, values, _ = informative_samples(low, high, build.samples, build.seed,
+                                                lambda s, t=trial: agent.q_values(s, t))  # fmt: skip
+        out.append((build, states, values))
     return out

@@ -1,7 +1,11 @@
 """Case-base constructions from a learned source agent (paper Sec. 5.1).
 
 The agent evaluates ``Q(s, .)`` at states sampled uniformly over the source domain; from
-those samples (in sampling order) the construction keeps ``num_cases`` cases:
+those samples (in sampling order) the construction keeps ``num_cases`` cases. A sample whose
+actions all tie has no best and no worst action (a cell the source never visited: Q = 0 for
+every action) and is never a case: every construction passes over it, and fails with a clear
+error when too few samples are left (the sampler draws on past them:
+``l3_agent.core.job.informative_samples``).
 
 * ``argmax``    -- each sampled state with its best action and that action's Q (the case
   base of the paper's final L3 runs);
@@ -70,8 +74,15 @@ def build_case_base(
     if not (np.isfinite(states).all() and np.isfinite(values).all()):
         raise ValueError("sample states and values must be finite")
     need = required_samples(construction, num_cases, best_q_variant)
-    if construction != "non_worst" and len(states) < need:
-        raise ValueError(f"{construction} needs {need} samples for {num_cases} cases, got {len(states)}")
+    untied = values.max(axis=1) > values.min(axis=1)
+    if construction != "non_worst" and untied.sum() < need:
+        raise ValueError(f"{construction} needs {need} samples whose actions do not all tie for {num_cases} cases, "
+                         f"got {int(untied.sum())} of {len(states)}")  # fmt: skip
+    ties = int((~untied).sum())
+    sampled = len(states)
+    # non_worst's proposals are drawn for every sample, so a tie passed over moves no other draw
+    proposals = np.random.default_rng(seed).integers(0, len(action_names), sampled)[untied]
+    states, values = states[untied], values[untied]
     rows = np.arange(len(states))
     if construction == "argmax":
         idx = rows[:num_cases]
@@ -80,8 +91,6 @@ def build_case_base(
         idx = rows[:num_cases]
         acts = values[idx].argmin(axis=1)
     elif construction == "non_worst":
-        rng = np.random.default_rng(seed)
-        proposals = rng.integers(0, len(action_names), len(states))
         keep = proposals != values.argmin(axis=1)
         idx = rows[keep][:num_cases]
         if len(idx) < num_cases:
@@ -96,7 +105,7 @@ def build_case_base(
         idx = np.arange(num_cases) * CODE_BEST_Q_POOL + pools.argmax(axis=1)
         acts = values[idx].argmax(axis=1)
     returns = values[idx, acts]
-    meta = {"seed": seed, "samples": len(states)}
+    meta = {"seed": seed, "samples": sampled, "tied_samples_skipped": ties}
     if construction == "best_q":
         meta["best_q_variant"] = best_q_variant
     return CaseBase(
