@@ -169,3 +169,24 @@ def test_asymptote_worse_is_a_one_sided_test_of_the_per_trial_asymptotes():
     capped = np.full((5, 10), -5000.0)
     assert not asymptote_worse(capped, capped.copy(), 5)["worse"]  # equal constants: p = 1
     assert asymptote_worse(capped, capped + 1, 5)["worse"]  # constant and lower: certainly worse
+
+
+def test_the_goals_tables_say_what_the_jumpstart_is():
+    """The jumpstart is the lead over the baseline's first episode, not the first episode: a
+    learner that scores 113.6 in its first episode over a baseline's 14.6 jumps 99.0."""
+    from l3_bringup.commands.reproduce import _goals_table
+    from l3_bringup.reports.metrics import transfer_metrics
+    from l3_bringup.reports.results import _learner_table
+
+    curves = {"Q-learning": np.array([[14.0, 40.0], [15.2, 44.0]]), "L3": np.array([[113.0, 120.0], [114.2, 118.0]])}
+    metrics = transfer_metrics(curves, "Q-learning", asymptote_window=1)
+    for m in metrics.values():
+        m["curve"] = "goals"
+    assert metrics["L3"]["first_episode"] == pytest.approx(113.6) and metrics["L3"]["jumpstart"] == pytest.approx(99.0)
+    doc = {**metrics, "run": {"algorithms": list(curves), "baseline": "Q-learning"}}
+    for table in (_goals_table(doc), _learner_table(doc)):
+        head, _, *rows = table.splitlines()
+        assert "first-episode goals" in head and "jumpstart (over Q-learning's first episode)" in head
+        l3 = [c.strip() for c in rows[1].split("|")]
+        assert "113.6" in l3[2] or "113.6" in l3[3]
+        assert any(c.startswith(("+99.0", "99.0")) for c in l3)

@@ -102,14 +102,15 @@ def _humanoid_overrides(overrides: dict | None, quick: bool) -> dict:
 
 
 def _goals_table(doc: dict) -> str:
-    rows = ["| learner | first-episode goals (jumpstart) | last-window goals | total goals | transfer ratio |",
-            "|---|---|---|---|---|"]  # fmt: skip
+    baseline = doc["run"].get("baseline") or "the baseline"
+    rows = [f"| learner | first-episode goals | jumpstart (over {baseline}'s first episode) | last-window goals | "
+            "total goals | transfer ratio |", "|---|---|---|---|---|---|"]  # fmt: skip
     for label in doc["run"]["algorithms"]:
         m = doc[label]
         jump = "–" if m["jumpstart"] is None else f"{m['jumpstart']:+.1f}"
         ratio = "–" if m["transfer_ratio"] is None else f"{m['transfer_ratio']:.2f}"
-        rows.append(f"| {label} | {jump} | {m['asymptotic_performance']:.1f} ± {m['asymptotic_performance_std']:.1f} "
-                    f"| {m['total_reward']:.0f} | {ratio} |")  # fmt: skip
+        rows.append(f"| {label} | {m['first_episode']:.1f} | {jump} | {m['asymptotic_performance']:.1f} ± "
+                    f"{m['asymptotic_performance_std']:.1f} | {m['total_reward']:.0f} | {ratio} |")  # fmt: skip
     return "\n".join(rows)
 
 

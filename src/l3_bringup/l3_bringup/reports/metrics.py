@@ -149,6 +149,7 @@ def transfer_metrics(
         total = total_reward(returns)
         relative = base is not None and label != baseline
         entry = {
+            "first_episode": float(returns[:, 0].mean()),
             "jumpstart": float(returns[:, 0].mean() - base[:, 0].mean()) if relative else None,
             "jumpstart_std": float(returns[:, 0].std()) if relative else None,
             "asymptotic_performance": mean,

@@ -137,8 +137,9 @@ def _learner_table(doc: dict) -> str:
     goals = doc[labels[0]].get("curve") == "goals"
     thresholds = list(doc[labels[0]]["time_to_threshold"])
     if goals:
-        head = ["learner", "trials", "jumpstart (first-episode goals)", "last-window goals", "total goals",
-                "transfer ratio"]  # fmt: skip
+        baseline = doc["run"].get("baseline") or "the baseline"
+        head = ["learner", "trials", "first-episode goals", f"jumpstart (over {baseline}'s first episode)",
+                "last-window goals", "total goals", "transfer ratio"]  # fmt: skip
     else:
         head = [
             "learner",
@@ -156,6 +157,7 @@ def _learner_table(doc: dict) -> str:
         if goals:
             cells = [
                 str(m["trials"]),
+                _pm(m.get("first_episode"), digits=1),
                 _pm(m["jumpstart"], digits=1),
                 _pm(m["asymptotic_performance"], m["asymptotic_performance_std"], 1),
                 _pm(m["total_reward"]),

@@ -121,6 +121,7 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
             "backend": backend,
             **run_record(),
             "algorithms": list(metrics),
+            "baseline": exp.baseline,
             "source": {
                 "domain": s["source"]["domain"],
                 "final_mean_return": float(outputs.source_returns[:, -1].mean()),
