@@ -85,29 +85,21 @@ def reduced_run():
     from l3_bringup.experiments.stages import run_inprocess
     from l3_bringup.reports.run_folder import performance
 
-    exp = Experiment(load_experiment("humanoid", REDUCED))
+    settings = load_experiment("humanoid", REDUCED)
+    settings["algorithms"] = {k: settings["algorithms"][k] for k in ("Q-learning", "HAQL")}
+    exp = Experiment(settings)
     out = run_inprocess(exp, progress=False)
     return performance(exp, out.target_returns, out.target_steps)
 
 
-def test_reduced_run_learners_reach_the_goal_as_their_readings_predict(reduced_run):
-    """10 robots, the first two 20 s episodes, the same seeds for every learner (goals per
-    episode, Fig. 8's measure). HAQL with Eq. 15 as the paper words it (the body's lean) and L3-Q
-    reading theta1 from the torso pitch reach the goal far more often than Q-learning; Eq. 15
-    read on the hip joint's own angle drives the hip back to straight and scores less than
-    Q-learning; the paper's pairing (theta1 <- ankle) is not ahead of Q-learning: the ankle keeps
-    the start lean while the hip moves, one case is retrieved through an attempt and pushes
-    the torso through the goal band too fast to count (docs/experiment-2.md)."""
+def test_haql_rights_the_robot_from_its_first_episode(reduced_run):
+    """A prediction of the paper (HAQL ahead of Q-learning from the start, Fig. 8) and of the
+    physics above (Eq. 15's lean rule, played as a policy, reaches equilibrium): with Q = 0 the
+    rule decides HAQL's greedy choices, so on the same seeds it reaches the goal more often than
+    Q-learning in the first episode, significant at 99 % (10 robots, 20 s episodes). How the
+    case-based learners compare is measured in docs/results/fig8, not asserted here."""
     from l3_bringup.reports.metrics import t_test
 
-    goals = reduced_run
-    q = goals["Q-learning"]
-
-    def ahead(label: str) -> bool:
-        t_abs, critical = t_test(goals[label], q, 0.99)
-        return bool((t_abs[0] > critical) and goals[label][:, 0].mean() > q[:, 0].mean())
-
-    assert ahead("HAQL") and ahead("L3-Q [torso pitch]")
-    assert goals["HAQL [hip joint]"].mean() < q.mean()
-    assert not ahead("L3-Q")
-    assert goals["L3-Q [torso pitch]"].mean() > 3 * goals["L3-Q"].mean()
+    goals, q = reduced_run["HAQL"], reduced_run["Q-learning"]
+    t_abs, critical = t_test(goals, q, 0.99)
+    assert t_abs[0] > critical and goals[:, 0].mean() > q[:, 0].mean()

@@ -34,10 +34,10 @@ casebase:
 
 mapping:                        # Stage 2: Hebbian mapping Acrobot -> humanoid (Table 5)
   learning_rate: 0.9
-  # the paper gives no bias for Experiment 2; at 20 000 iterations the hip rows' weights are
-  # about +-1.2 and torque+/torque- leave a 0.2-0.3 imbalance that reaches every row through the
-  # bipolar read-out, so -0.01 lets weak rows fire; -0.5 lets only rows of real weight fire
-  bias: -0.5
+  # the paper gives no bias for Experiment 2: one rule for both experiments, Experiment 1's -0.01
+  # (docs/results/DECLARATION-exp2-third-pass.md). The variant -0.5 (chosen earlier because it
+  # gave Table 5 on 10 of 10 seeds) runs beside it: --set mapping.bias=-0.5
+  bias: -0.01
   iterations: 20000
   activation: code
   parallel: 50                  # robots per physics world while mapping
@@ -51,8 +51,13 @@ target:                         # Stage 3: the humanoid, Q-learning / HAQL / L3-
     legs: merged
     after_goal: restart         # the 120 s episode goes on: Fig. 8 counts goals per episode
     after_fall: restart
-    start_outside_goal: true    # a start lean inside the goal band is drawn again: no goal for no action
+    # Sec. 5.2: U[-20, 20] deg and nothing else; the variant true draws a start inside the goal
+    # band again (no goal for no action): --set target.domain_options.start_outside_goal=true
+    start_outside_goal: false
   episodes: 400
+  # the learner's return goes on across a restart (bootstrap into the new start), the continuing
+  # return Fig. 8 counts; the variant attempt ends it at every goal or fall (l3_agent.core.runner)
+  restart_return: episode
   learner: {algorithm: q_learning, alpha: 0.25, gamma: 0.9, epsilon: 0.1}   # Sec. 5.2
   # tabular (one tiling) over (ankle, knee, hip, torso pitch, pitch rate): 2.5 deg per joint and
   # pitch cell, 0.25 rad/s per rate cell
