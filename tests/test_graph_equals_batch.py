@@ -100,11 +100,17 @@ def test_graph_equals_batch(l3_graph, ros_context):
         from l3_bringup.experiments.stages import value_baselines
 
         exp.settings["algorithms"]["MASTER"] = {"transfer": "master"}  # (its job carries the source weights)
+        # pi-reuse draws from its own per-trial streams in the lockstep runner and the batch engine
+        exp.settings["algorithms"]["L3 [reuse]"] = {"heuristic": {"type": "cases"},
+                                                    "schedule": {"preset": "reuse", "reuse_decay": 0.5}}  # fmt: skip
         transfers, _ = value_baselines(exp, batch_source, batch_map.target_to_source)
         curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source, transfers)
         # the heuristic really acted in the L3 run (the comparison is not vacuous)
         assert curves["L3-SARSA(λ)"].heuristic_fraction.max() > 0
         assert curves["L3-SARSA(λ)"].cases.uses.sum() > 0
+        reuse, paper = curves["L3 [reuse]"].heuristic_fraction, curves["L3-SARSA(λ)"].heuristic_fraction
+        assert 0 < reuse[:, -1].mean() < reuse[:, 0].mean()  # psi 1, 0.5, 0.25, 0.125: the cases act less
+        assert not np.array_equal(reuse, paper)
     finally:
         client.destroy()
 

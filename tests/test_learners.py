@@ -354,3 +354,36 @@ def test_the_return_across_a_restart_by_hand(restart_return, expected):
     assert agent.q_values(np.array([[1.5]]), 0)[0, 0] == 0.0  # the fall's state is never learned from
     with pytest.raises(ValueError, match="restart_return"):
         run_learning(RestartingCorridor(), agent, 1, restart_return="goal")
+
+
+def test_policy_reuse_follows_a_case_with_probability_psi_decaying_per_episode():
+    """schedule docstring: where a case answers, the choice follows it (xi in force) with
+    probability psi_e = reuse * reuse_decay ** e, else it is the learner's own (xi 0); the draws
+    are each trial's own stream (seed, REUSE_STREAM), so trial 1 of a shard starting at trial 1
+    draws as trial 1 of the whole job."""
+    from l3_agent.core.rng import next_uniform, seed_streams
+    from l3_agent.core.schedule import REUSE_STREAM, ScheduleState
+
+    schedule = HeuristicSchedule(xi=1.0, xi_decay=1.0, kill_switch_bad_episodes=None, reuse=0.8, reuse_decay=0.5)
+    sched = ScheduleState(schedule, 2, 1, seed=11)
+    shard = ScheduleState(schedule, 1, 1, seed=11, first_trial=1)
+    draws = seed_streams([11, REUSE_STREAM], 2)
+    both = np.ones(2, dtype=bool)
+    for episode in range(4):
+        psi = 0.8 * 0.5**episode
+        for _ in range(50):
+            sched.note_cases(both, [0, 0])
+            shard.note_cases(both[:1], [0])
+            follows = [next_uniform(draws, i) < psi for i in range(2)]
+            assert sched.xi_now.tolist() == [1.0 if f else 0.0 for f in follows]
+            assert shard.xi_now[0] == sched.xi_now[1]
+        sched.note_cases(both, [-1, -1])  # no case answers: no draw, the schedule's xi
+        assert sched.xi_now.tolist() == [1.0, 1.0]
+        sched.end_episodes(both, np.zeros(2))
+        shard.end_episodes(both[:1], np.zeros(1))
+        assert sched.arrays.psi.tolist() == pytest.approx([0.8 * 0.5 ** (episode + 1)] * 2)
+    off = ScheduleState(HeuristicSchedule(), 1, 1, seed=11)
+    off.note_cases(both[:1], [0])
+    assert off.xi_now[0] == 1.0  # reuse 0: Eq. 3's choice, no draw
+    with pytest.raises(ValueError, match="reuse"):
+        HeuristicSchedule(reuse=1.5)

@@ -75,6 +75,12 @@ schedules:                      # named heuristic schedules: a learner's `schedu
   adaptive:                     # per-case credit from deviations (l3_agent.core.schedule), no kill switch
     {xi_decay: 1.0, kill_switch_bad_episodes: null, credit: deviation, deviation: 0.1,
      credit_rate: 0.01, credit_tolerance: 1.0}
+  # probabilistic policy reuse (pi-reuse, Fernandez & Veloso 2006; l3_agent.core.schedule): a
+  # retrieved case is followed with probability psi = 0.995^episode, else the learner acts on its
+  # own Q; psi halves about every 140 episodes and is below 1 % from episode 920, so the last
+  # 100-episode window (the asymptote) is the learner's own policy. No kill switch
+  reuse:
+    {xi_decay: 1.0, kill_switch_bad_episodes: null, reuse: 1.0, reuse_decay: 0.995}
 
 value_transfer:                 # Tables 2-3's value-transfer baselines (l3_bringup.value_baselines)
   transitions: 2000             # random one-step transitions per task for the regression (MASTER's

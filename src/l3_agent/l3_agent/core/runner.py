@@ -128,7 +128,7 @@ def run_learning(
         raise ValueError(f"unknown restart_return {restart_return!r}; expected one of {RESTART_RETURNS}")
     attempts = restart_return == "attempt"
     n = agent.num_trials
-    sched = ScheduleState(schedule or HeuristicSchedule(), n)
+    sched = ScheduleState(schedule or HeuristicSchedule(), n, seed=agent.seed, first_trial=agent.first_trial)
     kind = heuristic.kind if heuristic is not None else "advantage"
     curves = LearningCurves(
         np.zeros((n, episodes)),

@@ -27,6 +27,20 @@ comparison and fades on its own. The deviations are not free: they are the learn
 untrained choices, and with good (argmax) cases they cost part of the jumpstart
 (``l3 reproduce trust`` measures both).
 
+``reuse`` is probabilistic policy reuse (pi-reuse; Fernandez & Veloso 2006) with the case
+policy as the past policy: at a decision where a case answers, the trial follows it (the HARL
+choice of Eq. 3 with ``xi``: with xi = eta = 1 the case's action wins) with probability psi,
+and otherwise acts on its own Q alone (xi = 0 for that choice; its epsilon-greedy policy).
+psi starts at ``reuse`` and is multiplied by ``reuse_decay`` at the end of every episode::
+
+    psi_e = reuse * reuse_decay ** e
+
+The draws come from one stream per trial (``rng.seed_streams`` of the job's seed, a stream
+of its own), so a trial draws the same in the batch engine, the lockstep runner, the graph
+and a shard. The learner's update is its own (``TDSettings.algorithm``): with Q-learning the
+target ``max_b Q(s', b)`` does not depend on which policy acted (off-policy), with SARSA(lambda)
+the case's moves are on-policy samples until psi has decayed.
+
 Per trial and case the state also keeps the statistics a run reports (``CaseStatistics``:
 ``metrics.json`` and the cases plot): uses (decisions that followed the case), episodes that
 used it and the sum of their returns (the return after use), and the credit. Those per-trial
@@ -42,7 +56,10 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from l3_agent.core.rng import next_uniform, seed_streams
+
 CREDIT_RULES = ("none", "deviation")
+REUSE_STREAM = 0x5E05E  # pi-reuse's streams: the job's seed with this word, apart from the learners'
 
 
 @dataclass(frozen=True)
@@ -59,6 +76,8 @@ class HeuristicSchedule:
     credit_tolerance: float = 1.0  # kappa, reward units
     credit_margin: float = 0.0  # mu, reward units
     deviation: float = 0.0  # probability of passing over a favoured action (td._choose)
+    reuse: float = 0.0  # pi-reuse's psi at episode 0 (module docstring); 0: every choice is Eq. 3's
+    reuse_decay: float = 1.0  # psi's factor at the end of every episode
 
     def __post_init__(self) -> None:
         if self.credit not in CREDIT_RULES:
@@ -69,6 +88,8 @@ class HeuristicSchedule:
             raise ValueError("credit_tolerance must be positive")
         if not 0.0 <= self.deviation < 1.0:
             raise ValueError("deviation must lie in [0, 1)")
+        if not (0.0 <= self.reuse <= 1.0 and 0.0 <= self.reuse_decay <= 1.0):
+            raise ValueError("reuse and reuse_decay must lie in [0, 1]")
 
     def rule(self) -> ScheduleRule:
         return ScheduleRule(
@@ -82,6 +103,8 @@ class HeuristicSchedule:
             float(self.credit_tolerance),
             float(self.credit_margin),
             float(self.deviation),
+            float(self.reuse),
+            float(self.reuse_decay),
         )
 
 
@@ -98,6 +121,8 @@ class ScheduleRule(NamedTuple):
     credit_tolerance: float
     credit_margin: float
     deviation: float
+    reuse: float
+    reuse_decay: float
 
 
 class ScheduleArrays(NamedTuple):
@@ -118,6 +143,8 @@ class ScheduleArrays(NamedTuple):
     used_now: np.ndarray  # (N, K) bool: the case was followed in the running episode
     episodes_used: np.ndarray  # (N, K) episodes in which the case was followed
     return_sum: np.ndarray  # (N, K) sum of those episodes' returns
+    psi: np.ndarray  # (N,) pi-reuse's probability of following a case this episode
+    reuse_rng: np.ndarray  # (N,) uint64: each trial's stream of pi-reuse draws
 
 
 @njit(cache=True, inline="always")
@@ -141,6 +168,8 @@ def note_case(i, k, st, rule):
     """The heuristic at trial i's current state comes from case k (-1: none): set xi_now."""
     st.case_now[i] = k
     st.xi_now[i] = st.xi[i] * case_weight(i, k, st, rule)
+    if rule.reuse > 0.0 and k >= 0 and next_uniform(st.reuse_rng, i) >= st.psi[i]:
+        st.xi_now[i] = 0.0  # pi-reuse: this choice is the learner's own
 
 
 @njit(cache=True, inline="always")
@@ -176,6 +205,7 @@ def end_episode(i, episode_return, st, rule):
     return to the statistics of the cases followed in the episode."""
     st.xi[i] *= rule.xi_decay
     st.eta[i] *= rule.eta_decay
+    st.psi[i] *= rule.reuse_decay
     st.xi_now[i] = st.xi[i]
     if episode_return <= rule.bad_return:
         st.bad_episodes[i] += 1
@@ -298,10 +328,13 @@ class CaseStatistics:
 class ScheduleState:
     """The schedule arrays of N trials; the per-case arrays grow with the largest case seen."""
 
-    def __init__(self, schedule: HeuristicSchedule, num_trials: int, num_cases: int = 0):
+    def __init__(self, schedule: HeuristicSchedule, num_trials: int, num_cases: int = 0, *,
+                 seed: int | None = None, first_trial: int = 0):  # fmt: skip
+        """``seed`` and ``first_trial``: the job's, for pi-reuse's per-trial streams."""
         self.schedule = schedule
         self.rule = schedule.rule()
         n = num_trials
+        entropy = None if seed is None else [int(seed), REUSE_STREAM]
         self.arrays = ScheduleArrays(
             np.full(n, float(schedule.xi)),
             np.full(n, float(schedule.eta)),
@@ -314,6 +347,8 @@ class ScheduleState:
             np.zeros(n),
             np.zeros(n),
             *self._case_arrays(n, num_cases),
+            np.full(n, float(schedule.reuse)),
+            seed_streams(entropy, first_trial + n)[first_trial:],
         )
 
     @staticmethod

@@ -469,6 +469,7 @@ class TDAgent:
         if isinstance(first_trial, bool) or int(first_trial) != first_trial or first_trial < 0:
             raise ValueError(f"first_trial must be a whole number >= 0, got {first_trial!r}")
         self.spec, self.settings, self.num_trials = spec, settings, num_trials
+        self.seed, self.first_trial = seed, int(first_trial)
         n, m, a, t = num_trials, spec.memory_size, spec.num_actions, spec.num_tilings
         self.coder = make_coder(spec)
         self.rule = Rule(

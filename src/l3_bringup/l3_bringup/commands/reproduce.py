@@ -477,7 +477,7 @@ def fig7(
 
 
 TRUST_CASE_BASES = ("argmax", "non_worst", "argmin")
-TRUST_SCHEDULES = ("xi_decay", "eta_decay", "cutoff", "adaptive")
+TRUST_SCHEDULES = ("xi_decay", "eta_decay", "cutoff", "adaptive", "reuse")
 
 
 def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,

@@ -384,6 +384,7 @@ def execute_batch(
     """``l3_agent.core.job.execute`` on the engine: the case base is queried in the kernel."""
     agent = make_agent(job)
     hk = heuristic_kernel(job, case_base, mapping)
-    schedule = ScheduleState(job.schedule, job.trials, len(hk.case_actions))
+    schedule = ScheduleState(job.schedule, job.trials, len(hk.case_actions), seed=job.seed,
+                             first_trial=job.first_trial)  # fmt: skip
     curves = run_batch(env.kernel(job.episodes), agent, hk, schedule, on_episodes, should_stop, threads=threads)
     return JobResult(curves, agent, case_samples(job, env, agent))
