@@ -56,3 +56,14 @@ def test_a_recorder_that_never_matches_the_graph_is_one_line_naming_the_topics(m
     assert main(["demo"]) == 1
     err = capsys.readouterr().err
     assert err.startswith("l3: UNAVAILABLE: the recorder did not match [") and err.count("\n") == 1
+
+
+def test_reproduce_writes_into_the_runs_dir_it_is_given(tmp_path, monkeypatch):
+    """``--runs-dir`` is in ``l3 reproduce``'s usage: its run folder goes there, never ./runs."""
+    pytest.importorskip("pybullet")
+    monkeypatch.chdir(tmp_path)
+    out = tmp_path / "elsewhere"
+    assert main(["reproduce", "table5", "--seeds", "1", "--set", "mapping.iterations=500", "--runs-dir", str(out)]) == 0
+    (made,) = out.iterdir()
+    assert made.name.endswith("humanoid-table5") and (made / "metrics.json").is_file()
+    assert not (tmp_path / "runs").exists()

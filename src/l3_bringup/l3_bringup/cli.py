@@ -126,9 +126,9 @@ def cmd_reproduce(args) -> int:
     if cluster is not None and args.what in ("table1", "table5", "pairing"):
         raise ValueError(f"reproduce {args.what} runs in this process (its work is not trials of learners): "
                          "drop --ray")  # fmt: skip
-    place = Placement(args.workers, cluster, args.resume)  # (--resume without --ray: refused by _cluster)
+    place = Placement(args.workers, cluster, args.resume, args.runs_dir)  # (--resume without --ray: refused)
     if args.what in ("table1", "table5"):
-        print(getattr(reproduce, args.what)(config, seeds=args.seeds, overrides=over))
+        print(getattr(reproduce, args.what)(config, seeds=args.seeds, overrides=over, place=place))
     elif args.what in reproduce.HUMANOID_COMMANDS:
         print(reproduce.COMMANDS[args.what](config, overrides=over, place=place, quick=args.quick))
     else:

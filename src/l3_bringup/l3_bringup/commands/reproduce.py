@@ -29,25 +29,27 @@ from l3_sim.core.humanoid import ACTION_NAMES, STATE_NAMES
 PAPER_TABLE1 = {"neutral": "neutral", "north": "right", "east": "right", "south": "left", "west": "left"}
 
 
-def table1(config: str = "mountain_car", seeds: int = 10, overrides: dict | None = None) -> str:
+def table1(config: str = "mountain_car", seeds: int = 10, overrides: dict | None = None,
+           place: Placement = HERE) -> str:  # fmt: skip
     """Learn the mapping with ``seeds`` seeds; count how many reproduce Table 1."""
-    return _mapping_table(config, seeds, overrides, "table1", PAPER_TABLE1)
+    return _mapping_table(config, seeds, overrides, "table1", PAPER_TABLE1, place.runs_dir)
 
 
 # Table 5: the humanoid actions the Acrobot's torques map to (the others are not in the table)
 PAPER_TABLE5 = {"hip+": "torque+", "hip-": "torque-", "none": "torque0"}
 
 
-def table5(config: str = "humanoid", seeds: int = 10, overrides: dict | None = None) -> str:
+def table5(config: str = "humanoid", seeds: int = 10, overrides: dict | None = None, place: Placement = HERE) -> str:
     """Learn the Acrobot -> humanoid mapping with ``seeds`` seeds; count how many give Table 5."""
-    return _mapping_table(config, seeds, overrides, "table5", PAPER_TABLE5)
+    return _mapping_table(config, seeds, overrides, "table5", PAPER_TABLE5, place.runs_dir)
 
 
-def _mapping_table(config: str, seeds: int, overrides: dict | None, name: str, paper: dict[str, str]) -> str:
+def _mapping_table(config: str, seeds: int, overrides: dict | None, name: str, paper: dict[str, str],
+                   runs_dir: Path) -> str:  # fmt: skip
     """Learn the experiment's mapping with ``seeds`` seeds; count those whose table holds ``paper``."""
     exp = Experiment(load_experiment(config, overrides))
     s = exp.settings
-    run_dir = new_run_dir(f"{exp.name}-{name}")
+    run_dir = new_run_dir(f"{exp.name}-{name}", runs_dir)
     per_seed, times = {}, []
     for k in range(seeds):
         t0 = time.perf_counter()
@@ -200,7 +202,7 @@ def pairing(config: str = "humanoid", overrides: dict | None = None, place: Plac
 
     exp = Experiment(load_experiment(config, _humanoid_overrides(overrides, quick)))
     s = exp.settings
-    run_dir = new_run_dir(f"{exp.name}-pairing")
+    run_dir = new_run_dir(f"{exp.name}-pairing", place.runs_dir)
     source = run_source(exp.source_job(exp.constructions()), s["source"]["domain"], workers=place.workers)
     mapping = run_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2,
                           s["source"].get("domain_options"), s["target"].get("domain_options"))  # fmt: skip
@@ -324,7 +326,7 @@ def _run(config: str, overrides: dict | None, suffix: str, place: Placement, alg
     if algorithms is not None:
         settings["algorithms"] = algorithms
     exp = Experiment(settings)
-    run_dir = start_run_dir(exp, f"{exp.name}-{suffix}", resume=place.resume)
+    run_dir = start_run_dir(exp, f"{exp.name}-{suffix}", place.runs_dir, resume=place.resume)
     outputs, backend = run_experiment(exp, run_dir, workers=place.workers, ray=place.ray,
                                       resume=place.resume is not None)  # fmt: skip
     doc = write_run(exp, outputs, run_dir, backend=backend)

@@ -23,11 +23,13 @@ from l3_bringup.experiments.settings import Experiment
 class Placement:
     """Where an experiment's stages run (``run_experiment``): in this process on ``workers``
     threads or processes (None: one per core), or with ``ray`` (a ``cluster.RayCluster``) as
-    shards over a Ray cluster; ``resume``: the run folder of an interrupted run on Ray to finish."""
+    shards over a Ray cluster; ``resume``: the run folder of an interrupted run on Ray to finish;
+    ``runs_dir``: where a new run folder is made."""
 
     workers: int | None = None
     ray: object | None = None
     resume: Path | None = None
+    runs_dir: Path = Path("runs")
 
 
 HERE = Placement()  # this process, every core
