@@ -58,8 +58,10 @@ def test_the_cli_repairs_next_to_the_bag_and_says_what_it_kept(tmp_path, capsys)
     out = capsys.readouterr().out
     assert "damaged:" in out and "/l3/agent/episode_stats" in out and out.strip().endswith("bag-repaired")
     assert (tmp_path / "bag-repaired" / "metadata.yaml").is_file()
-    with pytest.raises(FileExistsError):  # a repair never overwrites
-        main(["bag", "repair", str(tmp_path / "bag")])
+    # a repair never overwrites: run again it says so in one line and exits 2, no traceback
+    assert main(["bag", "repair", str(tmp_path / "bag")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "bag-repaired already exists" in err and "remove it" in err
 
 
 WRITER = """

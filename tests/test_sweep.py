@@ -55,3 +55,13 @@ def test_small_sweep_locally_and_on_ray_gives_the_same_runs(tmp_path):
         run_dir = on_ray / r["point"]
         assert (run_dir / "metrics.json").is_file() and (run_dir / "bag" / "metadata.yaml").is_file()
     assert "L3-SARSA(λ)" in (on_ray / "sweep.md").read_text()
+
+
+def test_a_sweep_into_a_folder_that_exists_is_refused_in_one_line(tmp_path, capsys):
+    from l3_bringup.cli import main
+
+    path = sweep_file(tmp_path, {"seed": [0]}, "again")
+    (tmp_path / "runs" / "again").mkdir(parents=True)
+    assert main(["sweep", str(path), "--runs-dir", str(tmp_path / "runs")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "exists" in err and "--resume" in err and "another name" in err

@@ -375,7 +375,7 @@ def main(argv: list[str] | None = None) -> int:
         if not signals:
             print(f"l3: {exc}", file=sys.stderr)
             return 1
-    except (FileNotFoundError, ValueError, KeyError) as exc:
+    except (FileNotFoundError, FileExistsError, ValueError, KeyError) as exc:
         if not signals:
             print(f"l3: error: {exc.args[0] if isinstance(exc, KeyError) and exc.args else exc}", file=sys.stderr)
             return 2

@@ -117,6 +117,9 @@ def run_sweep(
     if resume is not None and cluster is None:
         raise ValueError("--resume finishes a sweep on Ray: give --ray ADDRESS too")
     out_dir = Path(resume) if resume is not None else Path(out_root) / name
+    if resume is None and out_dir.exists():
+        raise FileExistsError(f"sweep folder {out_dir} exists: finish it with --ray ADDRESS --resume {out_dir}, "
+                              "give the sweep another name, or remove the folder")  # fmt: skip
     out_dir.mkdir(parents=True, exist_ok=resume is not None)
     if cluster is not None:
         results = _run_on_cluster(points, out_dir, cluster, resume is not None)

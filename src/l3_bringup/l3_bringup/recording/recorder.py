@@ -86,7 +86,8 @@ class BagWriter:
     ):
         self.path = Path(path)
         if self.path.exists():
-            raise FileExistsError(f"bag {self.path} already exists; refusing to overwrite it")
+            raise FileExistsError(f"bag {self.path} already exists; refusing to overwrite it (remove it or write "
+                                  "elsewhere)")  # fmt: skip
         self.typestore = typestore or l3_typestore()
         self._writer = Writer(self.path, version=9, storage_plugin=StoragePlugin.MCAP)
         if compress:  # zstd per MCAP chunk: the rosbag2 "storage" compression mode
