@@ -67,3 +67,17 @@ def test_reproduce_writes_into_the_runs_dir_it_is_given(tmp_path, monkeypatch):
     (made,) = out.iterdir()
     assert made.name.endswith("humanoid-table5") and (made / "metrics.json").is_file()
     assert not (tmp_path / "runs").exists()
+
+
+def test_a_first_run_says_it_is_compiling(tmp_path):
+    """A cold numba cache makes the first episodes wait minutes with the bars at 0: the learning
+    commands say so first; once a kernel is cached (an .nbi index file), nothing is printed."""
+    from l3_bringup.cli import cold_cache_notice
+
+    cache = tmp_path / "numba"
+    notice = cold_cache_notice({"NUMBA_CACHE_DIR": str(cache)})
+    assert notice is not None and "compiling" in notice and str(cache) in notice
+    (cache / "l3_agent").mkdir(parents=True)
+    (cache / "l3_agent" / "td._step_kernel-406.py311.nbi").write_bytes(b"")
+    assert cold_cache_notice({"NUMBA_CACHE_DIR": str(cache)}) is None
+    assert cold_cache_notice({}) is None  # no on-disk cache configured: nothing to say

@@ -27,6 +27,7 @@ standard error: the service, the status code, the message); 2 a bad argument or 
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 from pathlib import Path
@@ -346,6 +347,18 @@ def parser() -> argparse.ArgumentParser:
 
 
 STOPPED = "l3: stopped by {}; the run folder keeps what was recorded (its bags are closed)"
+LEARNING_COMMANDS = ("demo", "run", "reproduce", "sweep")
+
+
+def cold_cache_notice(environ: dict | None = None) -> str | None:
+    """The line a learning command prints when numba's on-disk cache (``NUMBA_CACHE_DIR``) holds
+    no compiled kernel yet: the first episodes then wait for the kernels to compile."""
+    environ = os.environ if environ is None else environ
+    cache = environ.get("NUMBA_CACHE_DIR")
+    if not cache or any(Path(cache).rglob("*.nbi")):
+        return None
+    return (f"l3: compiling the learning kernels (numba, once for this checkout: a few minutes on a first run, "
+            f"the progress bars wait meanwhile); cached in {cache}")  # fmt: skip
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -361,6 +374,9 @@ def main(argv: list[str] | None = None) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_stop)
+    notice = cold_cache_notice() if args.command in LEARNING_COMMANDS else None
+    if notice:
+        print(notice, file=sys.stderr, flush=True)
     try:
         return int(args.func(args) or 0)
     except RemoteError as exc:  # "<service>: <CODE>: <message>"
