@@ -178,14 +178,20 @@ def test_a_truncated_demo_bag_analyses_every_learner_recorded_before_the_cut(dem
     assert cli.main(["analyze", str(cut.parent), "--out", str(tmp_path / "a")]) == 0
     err = capsys.readouterr().err
     assert "damaged or truncated at byte offset" in err
+    assert re.search(r"(Error|EndOfFile): ;", err) is None  # the damage has a reason
     doc = json.loads((tmp_path / "a" / "metrics.json").read_text())
+    recorded = doc["run"]["recorded_episodes"]
+    common = min(recorded.values())
     with np.load(demo_run / "curves.npz") as full:
         for label, (trials, episodes) in doc["run"]["episodes"].items():
             whole = full["source" if label == "source" else f"target/{label}"]
-            assert trials == whole.shape[0] and 0 < episodes <= whole.shape[1], label
+            assert trials == whole.shape[0] and 0 < recorded[label] <= whole.shape[1], label
+            assert episodes == common, label  # like with like: the episodes every learner has
             run = {"source": 12, "SARSA(λ)": 8, "HA-SARSA(λ)": 8, "L3-SARSA(λ)": 8}
             if label != "L3-SARSA(λ)" and cut_at != "source":
-                assert episodes == run[label], label  # the baselines were recorded whole before the L3 job
+                assert recorded[label] == run[label], label  # the baselines were recorded whole before the L3 job
+    if len(set(recorded.values())) > 1:
+        assert f"compared over the {common} episodes all of them have" in err and "left out:" in err
     labels = set(doc["run"]["algorithms"])
     if cut_at != "source":
         assert {"SARSA(λ)", "HA-SARSA(λ)"} <= labels and doc["run"]["baseline"] == "SARSA(λ)"

@@ -94,7 +94,8 @@ def _records(file: Path, topics: set[str] | None = None):
             reader = make_reader(counting)
             yield from reader.iter_messages(topics=None if topics is None else sorted(topics), log_time_order=False)
         except (McapError, EOFError, ValueError, KeyError, OSError, struct.error) as exc:  # (struct: a torn record)
-            raise BagDamaged(file, counting.offset, f"{type(exc).__name__}: {exc}") from exc
+            reason = str(exc) or "the file ends inside a record (cut short)"  # (EOFError carries no text)
+            raise BagDamaged(file, counting.offset, f"{type(exc).__name__}: {reason}") from exc
 
 
 def iter_messages(path: str | Path, topics: set[str] | None = None) -> Iterator[tuple[str, str, int, object]]:

@@ -60,7 +60,18 @@ def analyze(paths: list[Path], out_dir: Path, *, baseline: str | None = None, co
               f"ratio and significance are left out (--baseline picks one of {labels})", file=sys.stderr)  # fmt: skip
         chosen = None
     exp = Experiment({**settings, "baseline": chosen})
-    ordered = performance(exp, {k: read.curves[k].returns for k in labels}, {k: read.curves[k].steps for k in labels})
+    # like with like: every learner over the episodes all of them have (a cut bag ends learners
+    # at different episodes); what was cut is said and kept in the run's record
+    lengths = {k: read.curves[k].returns.shape[1] for k in labels}
+    common = min(lengths.values())
+    cut = {k: n for k, n in lengths.items() if n > common}
+    if cut:
+        short = ", ".join(f"{k} {n}" for k, n in lengths.items() if n == common)
+        print(f"l3 analyze: warning: the learners are compared over the {common} episodes all of them have (the "
+              f"bags end {short} there; left out: " + ", ".join(f"{k} episodes {common}..{n - 1}" for k, n in
+              cut.items()) + ")", file=sys.stderr)  # fmt: skip
+    ordered = performance(exp, {k: read.curves[k].returns[:, :common] for k in labels},
+                          {k: read.curves[k].steps[:, :common] for k in labels})  # fmt: skip
     metrics = experiment_metrics(exp, ordered)
     doc = {
         **metrics,
@@ -70,6 +81,7 @@ def analyze(paths: list[Path], out_dir: Path, *, baseline: str | None = None, co
             "algorithms": list(metrics),
             "baseline": chosen,
             "episodes": {k: list(v.shape) for k, v in ordered.items()},
+            "recorded_episodes": lengths,
             "messages": read.counts,
             "damage": read.damage,
         },
