@@ -97,7 +97,7 @@ def test_graph_equals_batch(l3_graph, ros_context):
         np.testing.assert_array_equal(graph_map.target_to_source, batch_map.target_to_source)
         np.testing.assert_allclose(np.reshape(graph_map.weights, (5, 3)), batch_map.weights, rtol=0, atol=1e-15)
 
-        from l3_bringup.experiments.stages import value_baselines
+        from l3_bringup.experiments.outputs import value_baselines
 
         exp.settings["algorithms"]["MASTER"] = {"transfer": "master"}  # (its job carries the source weights)
         # pi-reuse draws from its own per-trial streams in the lockstep runner and the batch engine

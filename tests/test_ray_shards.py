@@ -178,6 +178,7 @@ def test_a_cluster_that_loses_every_worker_fails_clearly_and_resume_finishes_the
         cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
     assert f"--resume {run_dir}" in str(failure.value)
+    assert "\n" not in str(failure.value)  # one line, as docs/sweeps.md promises
     kept = {p: p.stat().st_mtime_ns for p in target.rglob("*+*.npz")}
     assert 1 <= len(kept) < 3 * len(exp.labels)
     with pytest.raises(ClusterRunError, match="already holds shards"):

@@ -31,8 +31,8 @@ import numpy as np
 
 from l3_agent.core.job import LearningJob
 from l3_bringup.experiments.errors import ClusterRunError
+from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, value_baselines
 from l3_bringup.experiments.shards import Shard, ShardResult, ShardStore, join, run_shard, split_trials
-from l3_bringup.experiments.stages import RunOutputs, assemble_outputs, value_baselines
 from l3_bringup.progress import EpisodeProgress
 
 PROGRESS_TICKS = 100  # progress reports per shard (at fixed episode counts)
@@ -220,8 +220,9 @@ class _Driver:
         try:
             return self.ray.get(ref)
         except self.ray.exceptions.RayError as exc:
-            first = str(exc).strip().splitlines()
-            raise ClusterRunError(f"{what} failed: {type(exc).__name__}: {first[-1] if first else exc}\n{exc}") from exc
+            # one line: Ray's own error (its traceback and the worker's) stays on the exception chain
+            lines = str(exc).strip().splitlines()
+            raise ClusterRunError(f"{what} failed: {type(exc).__name__}: {lines[-1] if lines else exc}") from exc
 
     def _check_cluster(self) -> None:
         """Raise ``ClusterRunError`` once the cluster has had no CPU for ``lost_after_s``."""
@@ -288,7 +289,7 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
         if isinstance(exc, KeyboardInterrupt):
             print(f"stopped: {hint}", flush=True)
             raise
-        raise ClusterRunError(f"{exc}\n{hint}") from exc
+        raise ClusterRunError(f"{exc}; {hint}") from exc
     outputs = assemble_outputs(exp, source, mapping, jobs, {job.label: curves[job.label] for job in jobs}, timings,
                                record)  # fmt: skip
     outputs.execution = {

@@ -24,8 +24,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from l3_bringup.experiments.outputs import RunOutputs
 from l3_bringup.experiments.settings import Experiment
-from l3_bringup.experiments.stages import RunOutputs
 from l3_bringup.provenance import run_metadata, run_record
 from l3_bringup.reports import plots
 from l3_bringup.reports.metrics import PAPER_TABLE2, format_table2, t_curves, transfer_metrics
