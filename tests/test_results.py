@@ -96,3 +96,19 @@ def test_the_repository_pages_quote_their_results_folders_as_they_are():
     for path in quoted:
         assert (ROOT / path / "run.json").is_file(), f"{path} is quoted but not committed"
     assert stale(pages, ROOT) == []
+
+
+def test_a_run_records_the_checkout_it_started_from(monkeypatch):
+    """Commits may land while a long run goes on: its record names the commit it started from
+    and says that the checkout changed (it named the commit at its end)."""
+    from l3_bringup import provenance
+
+    state = {"commit": "a" * 40, "dirty": False}
+    monkeypatch.setattr(provenance, "git_commit", lambda: state["commit"])
+    monkeypatch.setattr(provenance, "git_dirty", lambda: state["dirty"])
+    monkeypatch.setattr(provenance, "_SOURCE_AT_START", None)
+    provenance.source_at_start()
+    state.update(commit="b" * 40, dirty=True)
+    record = provenance.run_record()
+    assert record["git_commit"] == "a" * 40 and record["git_dirty"] is False
+    assert record["git_changed_during_run"] is True

@@ -374,6 +374,10 @@ def main(argv: list[str] | None = None) -> int:
 
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, on_stop)
+    if args.command in LEARNING_COMMANDS:
+        from l3_bringup.provenance import source_at_start
+
+        source_at_start()  # the checkout this run starts from, whatever lands while it runs
     notice = cold_cache_notice() if args.command in LEARNING_COMMANDS else None
     if notice:
         print(notice, file=sys.stderr, flush=True)

@@ -63,13 +63,28 @@ def process_wall_s() -> float | None:
         return None
 
 
+_SOURCE_AT_START: tuple[str, bool | None] | None = None
+
+
+def source_at_start() -> tuple[str, bool | None]:
+    """The commit and dirty state of the checkout when this process first asked (``l3`` asks as
+    it starts): the code a run ran, even if commits land while it runs."""
+    global _SOURCE_AT_START
+    if _SOURCE_AT_START is None:
+        _SOURCE_AT_START = (git_commit(), git_dirty())
+    return _SOURCE_AT_START
+
+
 def run_record() -> dict[str, object]:
-    """What a run folder's ``metrics.json`` records of the run that made it."""
+    """What a run folder's ``metrics.json`` records of the run that made it: the checkout it
+    started from (``source_at_start``), and whether the checkout changed while it ran."""
     wall = process_wall_s()
+    commit, dirty = source_at_start()
     return {
         "command": command_line(),
-        "git_commit": git_commit(),
-        "git_dirty": git_dirty(),
+        "git_commit": commit,
+        "git_dirty": dirty,
+        "git_changed_during_run": (git_commit(), git_dirty()) != (commit, dirty),
         "finished_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
         "wall_s": None if wall is None else round(wall, 1),
         "versions": library_versions(),
