@@ -110,6 +110,11 @@ schedules:
     deviation: 0.1
     credit_rate: 0.01
     credit_tolerance: 1.0
+  reuse:
+    xi_decay: 1.0
+    kill_switch_bad_episodes: null
+    reuse: 1.0
+    reuse_decay: 0.995
 value_transfer:
   transitions: 2000
   degree: 5
@@ -209,6 +214,24 @@ algorithms:
     heuristic: *id001
     schedule:
       preset: adaptive
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[reuse,argmax]:
+    heuristic: *id001
+    schedule:
+      preset: reuse
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[reuse,non_worst]:
+    heuristic: *id001
+    schedule:
+      preset: reuse
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[reuse,argmin]:
+    heuristic: *id001
+    schedule:
+      preset: reuse
     case_base:
       construction: argmin
 baseline: SARSA(λ)
