@@ -645,7 +645,7 @@ SIZES = {
                   120.0, (5, 2, 1500, 1000), ""),
     "quick": Sizes(2, 300, (500, 10_000, 100_000), 500, 100, 60, 6.0, {"target": {"episodes": 100}}, 1, 20.0,
                    (3, 2, 1500, 300), "--quick"),
-    "smoke": Sizes(1, 5, (500, 2000), 20, 3, 3, 0.5, {"trials": 2, "source": {"episodes": 3},
+    "smoke": Sizes(1, 5, (500, 100_000), 20, 3, 3, 0.5, {"trials": 2, "source": {"episodes": 3},
                    "mapping": {"iterations": 2000}, "target": {"episodes": 3}}, 1, 0.5, (1, 1, 50, 10), "--smoke"),
 }  # fmt: skip
 SECTIONS = ("one_core", "mapping", "queries", "acrobot", "cartpole", "live", "table2", "humanoid", "graph")

@@ -9,7 +9,7 @@
   ros__parameters:
     service_introspection: contents
     learning_rate: 0.9
-    bias: -0.5
+    bias: -0.01
     iterations: 20000
     activation: code
     parallel: 50
