@@ -388,7 +388,7 @@ def test_a_sample_whose_actions_all_tie_is_never_a_case(construction):
 
 
 def test_the_sampler_draws_on_past_tied_states_from_one_stream():
-    from l3_agent.core.job import MAX_SAMPLE_DRAWS, informative_samples, sample_states
+    from l3_agent.core.job import MAX_SAMPLE_DRAWS, informative_samples
 
     low, high = np.array([0.0, 0.0]), np.array([1.0, 1.0])
 
@@ -397,7 +397,7 @@ def test_the_sampler_draws_on_past_tied_states_from_one_stream():
 
     states, values, drawn = informative_samples(low, high, 50, 7, values_of)
     assert len(states) == 50 and (states[:, 0] < 0.3).all() and drawn % 50 == 0 and drawn > 50
-    stream = sample_states(low, high, drawn, 7)  # the same draws as one uniform stream
+    stream = np.random.default_rng(7).uniform(low, high, (drawn, 2))  # the same draws as one uniform stream
     np.testing.assert_array_equal(states, stream[stream[:, 0] < 0.3][:50])
     np.testing.assert_array_equal(values, values_of(states))
     with pytest.raises(ValueError, match=f"only 0 of {MAX_SAMPLE_DRAWS * 5} sampled states"):

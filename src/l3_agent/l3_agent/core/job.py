@@ -182,21 +182,16 @@ class JobResult:
 MAX_SAMPLE_DRAWS = 100
 
 
-def sample_states(low: np.ndarray, high: np.ndarray, count: int, seed: int) -> np.ndarray:
-    """``count`` states uniform over the box [low, high] (the authors' case sampling)."""
-    rng = np.random.default_rng(seed)
-    return rng.uniform(np.asarray(low), np.asarray(high), (count, len(low)))
-
-
 def informative_samples(
     low: np.ndarray, high: np.ndarray, count: int, seed: int, values_of: Callable[[np.ndarray], np.ndarray]
 ) -> tuple[np.ndarray, np.ndarray, int]:
-    """``count`` states uniform over [low, high] whose values ``values_of(states)`` (M, A) do
-    not all tie, in sampling order, with their values and the number of states drawn.
+    """``count`` states uniform over [low, high] (the authors' case sampling) whose values
+    ``values_of(states)`` (M, A) do not all tie, in sampling order, with their values and the
+    number of states drawn.
 
     A state whose actions all tie (a cell the source learner never visited: Q = 0 for every
     action) has no best and no worst action, so it carries no knowledge for a case. States are
-    drawn from one stream, ``count`` at a time (the first draw is ``sample_states``'s), until
+    drawn from one stream (``default_rng(seed).uniform``), ``count`` at a time, until
     ``count`` informative ones are kept; after ``MAX_SAMPLE_DRAWS`` draws it raises ValueError.
     """
     rng = np.random.default_rng(seed)

@@ -497,8 +497,9 @@ class Humanoid:
     def step(self, actions: np.ndarray) -> StepResult:
         acts = validate_actions(actions, self.num_trials, len(ACTION_NAMES))
         n, s = self.num_trials, self.settings
-        moving = np.flatnonzero(acts >= 0)
-        joints = np.where(acts >= 0, self._action_joint[acts], -1)
+        live = acts >= 0
+        moving = np.flatnonzero(live)
+        joints = np.where(live, self._action_joint[acts], -1)
         rows = np.flatnonzero(joints >= 0)
         if len(rows):  # the moved targets, clipped to the joints' limits, sent to their motors
             cols = joints[rows]
