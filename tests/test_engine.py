@@ -94,6 +94,8 @@ CONFIGS = {
             "kill_switch_bad_episodes": None,
         },
     },
+    "case_seeded_values": {"heuristic": {**CASES, "use": "values", "value_scale": 2.0, "value_margin": 0.5}},
+    "case_seeded_values_matched": {"heuristic": {**CASES, "use": "values", "value_projections": "matched"}},
     "value_transfer": {"transfer": VALUE_TRANSFER},
     "value_transfer_with_cases": {"transfer": VALUE_TRANSFER, "heuristic": CASES},
 }
@@ -107,9 +109,9 @@ def test_engine_equals_lockstep_runner(name):
     if j.heuristic.type == "cases":
         cb.scopes = np.broadcast_to([0.3, 0.03], cb.problems.shape).copy()
 
-        def retriever(states):
+        def retriever(states, projections=j.heuristic.projections):
             s = j.heuristic
-            return retrieve(cb, states, similarity=s.similarity, threshold=s.threshold, projections=s.projections)
+            return retrieve(cb, states, similarity=s.similarity, threshold=s.threshold, projections=projections)
     else:
         retriever = None
     reference = execute(j, make_domain(j.domain, j.trials, j.seed, **options), retriever=retriever, mapping=MAPPING)
@@ -119,7 +121,8 @@ def test_engine_equals_lockstep_runner(name):
     for key in ("returns", "steps", "xi", "heuristic_fraction"):
         np.testing.assert_array_equal(getattr(batch.curves, key), getattr(reference.curves, key), err_msg=key)
     np.testing.assert_array_equal(batch.agent.theta, reference.agent.theta)
-    if j.heuristic.type != "none":
+    steers = j.heuristic.type != "none" and not j.heuristic.seeds_values
+    if steers:
         assert batch.curves.heuristic_fraction.max() > 0  # the heuristic did steer
     if j.transfer.method != "none":  # the prior did steer
         without = job(**{k: v for k, v in CONFIGS[name].items() if k != "transfer"})
@@ -127,7 +130,11 @@ def test_engine_equals_lockstep_runner(name):
             without, make_domain(j.domain, j.trials, j.seed, **options), case_base=cb, mapping=MAPPING
         )
         assert not np.array_equal(plain.agent.theta, batch.agent.theta)  # (the capped returns may agree)
-    if j.heuristic.type == "cases":
+    if j.heuristic.seeds_values:  # the seeded values did steer, and nothing of H was used
+        plain = execute_batch(job(), make_domain(j.domain, j.trials, j.seed, **options))
+        assert not np.array_equal(plain.agent.theta, batch.agent.theta)
+        assert batch.curves.heuristic_fraction.max() == 0 and batch.curves.cases is None
+    if steers and j.heuristic.type == "cases":
         ours, theirs = batch.curves.cases, reference.curves.cases
         k = len(theirs.uses)  # the runner's arrays stop at the largest case it retrieved
         assert ours.uses.sum() > 0 and (ours.uses[k:] == 0).all()

@@ -70,6 +70,9 @@ def l3_graph(graph):
 
 
 def test_graph_equals_batch(l3_graph, ros_context):
+    import dataclasses
+
+    from l3_agent.core.job import HeuristicSpec
     from l3_bringup.experiments import inprocess
     from l3_bringup.experiments.graph import GraphClient, curves_of
 
@@ -103,6 +106,10 @@ def test_graph_equals_batch(l3_graph, ros_context):
         # pi-reuse draws from its own per-trial streams in the lockstep runner and the batch engine
         exp.settings["algorithms"]["L3 [reuse]"] = {"heuristic": {"type": "cases"},
                                                     "schedule": {"preset": "reuse", "reuse_decay": 0.5}}  # fmt: skip
+        # the case-seeded values: both projections' cases queried through the service, summed
+        # (episodes long enough for them to reach the goal, where plain SARSA(λ) does not)
+        exp.settings["algorithms"]["L3 [values]"] = {"heuristic": {"type": "cases", "use": "values"},
+                                                     "domain_options": {"max_steps": 2000}}  # fmt: skip
         transfers, _ = value_baselines(exp, batch_source, batch_map.target_to_source)
         curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source, transfers)
         # the heuristic really acted in the L3 run (the comparison is not vacuous)
@@ -111,6 +118,10 @@ def test_graph_equals_batch(l3_graph, ros_context):
         reuse, paper = curves["L3 [reuse]"].heuristic_fraction, curves["L3-SARSA(λ)"].heuristic_fraction
         assert 0 < reuse[:, -1].mean() < reuse[:, 0].mean()  # psi 1, 0.5, 0.25, 0.125: the cases act less
         assert not np.array_equal(reuse, paper)
+        values_job = exp.target_job("L3 [values]")
+        plain = inprocess.run_target(dataclasses.replace(values_job, heuristic=HeuristicSpec()), None, None,
+                                     progress=False)  # fmt: skip
+        assert not np.array_equal(curves["L3 [values]"].returns, plain.returns)  # the values steered
     finally:
         client.destroy()
 

@@ -76,6 +76,31 @@ def test_case_heuristic_mask_is_row_wise_over_a_batch():
     assert [{TARGET[a] for a in np.flatnonzero(m)} for m in mask] == [row[2] for row in TABLE]
 
 
+def test_case_seeded_values_by_hand():
+    """case_value_row: the favoured action at scale x R, the others margin below, 0 where nothing
+    is favoured (scale 2, margin 0.5; the returns of CASES: -50, -60, -70). R sums the nearest
+    case of each projection (``summed``) or is the matched case's."""
+    projections = [[0, 1], [2, 3]]
+    heuristic = CaseHeuristic(
+        retriever=lambda s, p=projections: retrieve(CASES, s, threshold=THRESHOLD, projections=p),
+        target_to_source=MAPPING,
+        action_projection=ACTION_AXIS,
+        projections=np.array(projections),
+    )
+    states = np.array([(-0.5, 0.0, 0.6, 0.0), (0.6, 0.0, -1.0, 0.0), (0.25, 0.0, 0.6, 0.0), (0.6, 0.0, 0.6, 0.0),
+                       (-0.5, 0.0, -1.0, 0.0)])  # fmt: skip
+    expected = [
+        [-100.5, -100.0, -100.5, -100.5, -100.5],  # the left case (-50) on x, none near on y: west
+        [-140.5, -140.5, -140.5, -140.5, -140.0],  # the right case (-70) on y, none on x: north
+        [0.0] * 5,  # the neutral case (-60) favours nothing
+        [0.0] * 5,  # no case within the threshold
+        [-240.5, -240.0, -240.5, -240.5, -240.5],  # left on x (ties: x first) and right on y: -50 - 70
+    ]
+    assert heuristic.values(states, scale=2.0, margin=0.5).tolist() == expected
+    expected[4] = [-100.5, -100.0, -100.5, -100.5, -100.5]  # the matched case alone
+    assert heuristic.values(states, scale=2.0, margin=0.5, summed=False).tolist() == expected
+
+
 # Eq. 13: favour west when x_dot < 0 and south when y_dot < 0 (strictly below zero)
 RULES = [
     ((0.0, -0.01, 0.0, 0.01), {"west"}),

@@ -356,6 +356,59 @@ def test_the_return_across_a_restart_by_hand(restart_return, expected):
         run_learning(RestartingCorridor(), agent, 1, restart_return="goal")
 
 
+class TwoStepCorridor:
+    """One trial, two actions: 0.5 -> 1.5 (reward -1) -> the end at 2.5 (reward -1), whatever
+    the action; the next episode starts at 0.5 again."""
+
+    num_trials = 1
+
+    def reset(self, seed=None):
+        from l3_sim.core.domain import ResetResult
+
+        self.k, self.actions = 0, []
+        return ResetResult(np.array([[0.5]]))
+
+    def step(self, actions):
+        from l3_sim.core.domain import StepResult
+
+        self.actions.append(int(actions[0]))
+        self.k = self.k % 2 + 1
+        end = self.k == 2
+        final = 2.5 if end else 1.5
+        state = 0.5 if end else 1.5
+        return StepResult(np.array([[state]]), np.array([[final]]), np.array([-1.0]), np.array([end]),
+                          np.zeros(1, dtype=bool))  # fmt: skip
+
+
+def test_case_seeded_values_by_hand():
+    """td docstring: with a given prior Q(s, a) = theta . phi(s, a) + Phi(s, a), the weights
+    starting at 0 (Q-learning, alpha 0.5, gamma 0.9, one tiling of width 1). Phi(0.5) = (-10,
+    -11), Phi(1.5) = (-5, -6). Episode 1: a = 0 at 0.5 (Q = Phi); delta = -1 + 0.9 (-5) + 10 =
+    4.5 -> theta(0.5, 0) = 2.25; at 1.5 a = 0, delta = -1 + 5 = 4 (the end) -> theta(1.5, 0) = 2.
+    Episode 2: Q(0.5) = (-7.75, -11): a = 0; delta = -1 + 0.9 (-3) + 7.75 = 4.05 -> 2.25 +
+    2.025 = 4.275; Q(1.5) = (-3, -6): a = 0, delta = -1 + 3 = 2 -> 3."""
+    spec = TileCoderSpec(1, 4096, (1.0,), 2)
+    tiles = features(spec, np.array([[0.5], [1.5]]))[:, :, 0]
+    assert len(set(tiles.ravel().tolist())) == 4  # no two (state, action) pairs share a tile
+    from l3_agent.core.td import given_prior
+
+    phi = {0.5: [-10.0, -11.0], 1.5: [-5.0, -6.0], 2.5: [0.0, 0.0]}
+    agent = TDAgent(spec, TDSettings(algorithm="q_learning", alpha=0.5, gamma=0.9), 1, seed=0,
+                    value_prior=given_prior(spec))  # fmt: skip
+    env = TwoStepCorridor()
+    run_learning(env, agent, 2, advice=lambda states: np.array([phi[float(s[0])] for s in states]))
+    assert env.actions == [0, 0, 0, 0]
+    theta = agent.q_values(np.array([[0.5], [1.5]]), 0)  # the weights' part (the prior is the caller's)
+    np.testing.assert_allclose(theta, [[4.275, 0.0], [3.0, 0.0]], rtol=0, atol=1e-12)
+    with pytest.raises(ValueError, match="prior="):
+        run_learning(TwoStepCorridor(), agent, 1)  # a given prior needs its advice
+    plain = TDAgent(spec, TDSettings(algorithm="q_learning"), 1, seed=0)
+    with pytest.raises(ValueError, match="given prior"):
+        run_learning(TwoStepCorridor(), plain, 1, advice=lambda states: np.zeros((len(states), 2)))
+    with pytest.raises(ValueError, match="NaN"):
+        run_learning(TwoStepCorridor(), agent, 1, advice=lambda states: np.full((len(states), 2), np.nan))
+
+
 def test_policy_reuse_follows_a_case_with_probability_psi_decaying_per_episode():
     """schedule docstring: where a case answers, the choice follows it (xi in force) with
     probability psi_e = reuse * reuse_decay ** e, else it is the learner's own (xi 0); the draws

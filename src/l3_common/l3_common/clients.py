@@ -147,8 +147,11 @@ class CaseRetriever:
         self.similarity, self.threshold = similarity, float(threshold)
         self.projections = None if projections is None else np.asarray(projections, dtype=np.int64)
 
-    def __call__(self, states: np.ndarray, timeout_s: float | None = None) -> RemoteRetrieval:
-        """The most similar case per state; ``timeout_s`` (default: the caller's) bounds the wait."""
+    def __call__(
+        self, states: np.ndarray, timeout_s: float | None = None, projections: np.ndarray | None = None
+    ) -> RemoteRetrieval:
+        """The most similar case per state; ``timeout_s`` (default: the caller's) bounds the wait;
+        ``projections`` (P, width) replaces the retriever's own Eq. 11 read-outs for this query."""
         states = np.asarray(states, dtype=np.float64)
         request = QueryCases.Request(
             name=self.case_base,
@@ -158,9 +161,10 @@ class CaseRetriever:
             use_threshold=True,
             threshold=self.threshold,
         )
-        if self.projections is not None:
-            request.projection = [int(v) for v in self.projections.ravel()]
-            request.projection_width = int(self.projections.shape[1])
+        projections = self.projections if projections is None else np.asarray(projections, dtype=np.int64)
+        if projections is not None:
+            request.projection = [int(v) for v in projections.ravel()]
+            request.projection_width = int(projections.shape[1])
         r = self.caller.call(QueryCases, self.service, request, timeout_s=timeout_s)
         index = np.asarray(r.case_index, dtype=np.int64)
         return RemoteRetrieval(
@@ -241,7 +245,8 @@ class ResilientCases:
         self.mapping_known = True
         self._back("mapper")
 
-    def __call__(self, states: np.ndarray) -> RemoteRetrieval:
+    def __call__(self, states: np.ndarray, projections: np.ndarray | None = None) -> RemoteRetrieval:
+        """The retriever's answer (``projections``: its override), or "no case" while a peer is gone."""
         if not self.mapping_known:
             if self._due("mapper"):
                 self._try_mapping()
@@ -255,7 +260,7 @@ class ResilientCases:
                 self._down["casebase"] = self._clock() + self.retry_s
                 return no_cases(len(states))
         try:
-            found = self.retriever(states, self.timeout_s if self._answered else None)
+            found = self.retriever(states, self.timeout_s if self._answered else None, projections)
         except PeerUnavailable as exc:
             self._failed("casebase", exc)
             return no_cases(len(states))

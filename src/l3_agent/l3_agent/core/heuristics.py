@@ -7,7 +7,8 @@ A heuristic source turns a batch of states into a boolean mask of favoured actio
   favours the target actions ``a`` with ``map(a) = a_c``; with Eq. 11's two projections only
   the actions acting on the matched projection qualify, and only the first of them (the
   authors' learn3D: west before east, south before north). A case whose source action is
-  mapped to by no qualifying action gives no heuristic.
+  mapped to by no qualifying action gives no heuristic. ``CaseHeuristic.values`` turns the
+  same retrieval into case-seeded values (static advice, ``case_value_row``) instead.
 * ``StateRuleHeuristic`` -- hand-coded rules on one state variable each: Eq. 13 for
   HA-SARSA(lambda) on the 3D mountain car ("if x_dot < 0 favour west; if y_dot < 0 favour
   south", kind ``constant``), Eq. 15 for HAQL on the humanoid (kind ``advantage``). Sec. 5.2
@@ -33,10 +34,13 @@ class Retrieval(Protocol):
     found: np.ndarray  # (n,) bool
     case_index: np.ndarray  # (n,) retrieved case, -1 when not found
     action: np.ndarray  # (n,) source action, -1 when not found
+    expected_return: np.ndarray  # (n,) the case's R (the source's return), NaN or 0 when not found
     projection_index: np.ndarray  # (n,) projection that matched
 
 
-Retriever = Callable[[np.ndarray], Retrieval]
+# ``retriever(states)`` reads each state through the job's Eq. 11 projections;
+# ``retriever(states, projections)`` through the (P, width) ones given
+Retriever = Callable[..., Retrieval]
 
 
 class HeuristicSource(Protocol):
@@ -64,6 +68,36 @@ def case_mask_row(found, source_action, projection, target_to_source, action_pro
             continue
         out[a] = True
         return
+
+
+@njit(cache=True, inline="always")
+def case_value_row(mask_row, case_return, scale, margin, out):
+    """Case-seeded values (static advice) for one state, from Eq. 12's mask of the retrieved case:
+
+        Phi(s, a_c) = scale R_c,   Phi(s, a) = scale R_c - margin  (a != a_c),
+
+    with ``a_c`` the favoured target action and ``R_c`` the case's expected return (the source's
+    return, its reward units: both built-in pairs pay -1 a step); ``Phi(s, .) = 0`` where no
+    action is favoured (no case, or one no qualifying action maps to). Added to Q, a fixed Phi
+    is what initialising Q with Phi is (Wiewiora, Cottrell & Elkan 2003): the case action is
+    greedy until the learner's own values disagree, at the case's return, not above it."""
+    favoured = -1
+    for a in range(mask_row.shape[0]):
+        if mask_row[a]:
+            favoured = a
+            break
+    if favoured < 0:
+        out.fill(0.0)
+        return
+    value = scale * case_return
+    for a in range(out.shape[0]):
+        out[a] = value if a == favoured else value - margin
+
+
+@njit(cache=True)
+def _case_values(masks, case_return, scale, margin, out):
+    for i in range(out.shape[0]):
+        case_value_row(masks[i], case_return[i], scale, margin, out[i])
 
 
 @njit(cache=True, inline="always")
@@ -96,6 +130,7 @@ class CaseHeuristic:
     target_to_source: np.ndarray  # (A_target,) source action index per target action
     action_projection: np.ndarray | None = None  # (A_target,) projection an action acts on, -1 none
     kind: str = "advantage"
+    projections: np.ndarray | None = None  # (P, width) the retriever's Eq. 11 read-outs (values' sum)
 
     def __post_init__(self) -> None:
         self.target_to_source = np.asarray(self.target_to_source, dtype=np.int64)
@@ -113,7 +148,7 @@ class CaseHeuristic:
     def num_actions(self) -> int:
         return len(self.target_to_source)
 
-    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _masks(self, states: np.ndarray) -> tuple[np.ndarray, Retrieval]:
         found = self.retriever(states)
         out = np.zeros((len(states), self.num_actions), dtype=np.bool_)
         _case_masks(
@@ -124,8 +159,29 @@ class CaseHeuristic:
             self.projection_table,
             out,
         )
+        return out, found
+
+    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        out, found = self._masks(states)
         cases = np.where(out.any(axis=1), np.asarray(found.case_index, dtype=np.int64), -1)
         return out, cases
+
+    def values(self, states: np.ndarray, scale: float, margin: float, summed: bool = True) -> np.ndarray:
+        """Case-seeded values Phi(s, .) at ``states`` (``case_value_row``): shape (n, A). ``R_c``
+        is the sum over the projections of each one's nearest case's return (``summed``; 0 for
+        a projection no case is near) or the return of the case Eq. 11 matched."""
+        masks, found = self._masks(states)
+        if summed and self.projections is not None and len(self.projections) > 1:
+            total = np.zeros(len(states))
+            for row in np.asarray(self.projections, dtype=np.int64):
+                near = self.retriever(states, row[None, :])
+                total += np.where(np.asarray(near.found, dtype=bool), np.asarray(near.expected_return), 0.0)
+        else:
+            total = np.asarray(found.expected_return, dtype=np.float64)
+        returns = np.where(masks.any(axis=1), total, 0.0)
+        out = np.zeros((len(states), self.num_actions))
+        _case_values(masks, returns, float(scale), float(margin), out)
+        return out
 
 
 @dataclass(frozen=True)

@@ -16,11 +16,17 @@ import numpy as np
 from l3_agent.core.heuristics import HAND_CODED_RULES, CaseHeuristic, Retriever, StateRuleHeuristic
 from l3_agent.core.runner import RESTART_RETURNS, EpisodeBatch, LearningCurves, run_learning
 from l3_agent.core.schedule import HeuristicSchedule
-from l3_agent.core.td import TDAgent, TDSettings
+from l3_agent.core.td import TDAgent, TDSettings, given_prior
 from l3_agent.core.tile_coding import TileCoderSpec
 from l3_agent.core.value_transfer import ValueTransferSpec, value_prior
 
 HEURISTIC_TYPES = ("none", "hand_coded", "cases")
+# what retrieved cases do: steer the action choice (Eq. 3's H, the paper) | seed the values
+# (``heuristics.case_value_row``: Phi added to Q, no H in the choice)
+CASE_USES = ("choice", "values")
+# whose return R the seeded values start from: the sum over the projections' nearest cases (each
+# projection is one source task the target must solve) | the case Eq. 11 matched
+VALUE_PROJECTIONS = ("sum", "matched")
 
 
 def _build(cls, data: dict | None, where: str, rename: dict[str, str] | None = None):
@@ -49,12 +55,30 @@ class HeuristicSpec:
     projections: tuple[tuple[int, ...], ...] | None = None  # Eq. 11 read-outs of a target state
     action_projection: tuple[int, ...] | None = None  # projection each target action acts on
     mapping: tuple[int, ...] | None = None  # target->source; None = ask the mapper
+    use: str = "choice"  # cases: choice (Eq. 3) | values (case-seeded values, CASE_USES)
+    value_scale: float = 1.0  # values: Phi's scale of a case's return R (target per source reward)
+    value_margin: float = 1.0  # values: how far below scale*R the other actions start (target reward)
+    value_projections: str = "sum"  # values: R summed over every projection's nearest case | matched (Eq. 11's)
 
     def __post_init__(self) -> None:
         if self.type not in HEURISTIC_TYPES:
             raise ValueError(f"unknown heuristic type {self.type!r}; expected one of {HEURISTIC_TYPES}")
         if self.type == "hand_coded" and self.rules not in HAND_CODED_RULES:
             raise ValueError(f"unknown hand-coded rules {self.rules!r}; known: {sorted(HAND_CODED_RULES)}")
+        if self.use not in CASE_USES:
+            raise ValueError(f"unknown heuristic use {self.use!r}; expected one of {CASE_USES}")
+        if self.use == "values" and self.type != "cases":
+            raise ValueError("heuristic use 'values' needs heuristic type 'cases'")
+        if self.value_projections not in VALUE_PROJECTIONS:
+            raise ValueError(f"unknown value_projections {self.value_projections!r}; expected one of "
+                             f"{VALUE_PROJECTIONS}")  # fmt: skip
+        if not (np.isfinite(self.value_scale) and np.isfinite(self.value_margin) and self.value_margin >= 0):
+            raise ValueError("value_scale must be finite and value_margin finite and >= 0")
+
+    @property
+    def seeds_values(self) -> bool:
+        """The cases seed the learner's values (``use: values``) instead of steering its choice."""
+        return self.type == "cases" and self.use == "values"
 
     @property
     def resolved_kind(self) -> str:
@@ -224,6 +248,7 @@ def make_heuristic(job: LearningJob, retriever: Retriever | None, mapping: np.nd
         np.asarray(mapping),
         None if spec.action_projection is None else np.asarray(spec.action_projection),
         spec.resolved_kind,
+        None if spec.projections is None else np.asarray(spec.projections),
     )
 
 
@@ -247,15 +272,28 @@ def execute(
     check_case_box(job, env)
     agent = make_agent(job)
     heuristic = make_heuristic(job, retriever, mapping)
+    advice = None
+    if job.heuristic.seeds_values:  # the cases seed Q (Phi); the choice has no H
+        spec = job.heuristic
+        cases, heuristic = heuristic, None
+
+        def advice(states: np.ndarray) -> np.ndarray:
+            return cases.values(states, spec.value_scale, spec.value_margin, spec.value_projections == "sum")
+
     curves = run_learning(env, agent, job.episodes, heuristic, job.schedule, on_episodes, should_stop, on_step,
-                          job.restart_return)  # fmt: skip
+                          job.restart_return, advice)  # fmt: skip
     return JobResult(curves, agent, case_samples(job, env, agent))
 
 
 def make_agent(job: LearningJob) -> TDAgent:
     """The job's learners; with value transfer every Q adds the source prior
-    (``l3_agent.core.value_transfer``)."""
+    (``l3_agent.core.value_transfer``), with case-seeded values the retrieved cases' Phi
+    (``td.given_prior``)."""
     prior = value_prior(job.transfer, job.tile_coding, len(job.tile_coding.tile_widths))
+    if job.heuristic.seeds_values:
+        if prior is not None:
+            raise ValueError("a learner takes value transfer or case-seeded values, not both")
+        prior = given_prior(job.tile_coding)
     return TDAgent(job.tile_coding, job.learner, job.trials, job.seed, prior, job.first_trial)
 
 

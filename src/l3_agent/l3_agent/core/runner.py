@@ -15,6 +15,9 @@ the humanoid after reaching equilibrium or falling) goes on as ``restart_return`
 * ``attempt``: the restart ends the learner's attempt (a terminal transition ``delta = r -
   Q(s, a)``, traces cleared, a first action at the new state) while the episode's return and
   length go on. With -1 a step, a quick fall is then worth more to the learner than a slow goal.
+
+``advice`` (the case-seeded values, ``CaseHeuristic.values``) gives P(s, .) of every state the
+learner reads, for an agent built with a given prior (``td.given_prior``).
 """
 
 from __future__ import annotations
@@ -118,10 +121,11 @@ def run_learning(
     should_stop: Callable[[], bool] | None = None,
     on_step: Callable[[Environment], None] | None = None,
     restart_return: str = "episode",
+    advice: Callable[[np.ndarray], np.ndarray] | None = None,
 ) -> LearningCurves:
     """Learn ``episodes`` episodes in every trial of ``env`` (the module docstring, also for
-    ``restart_return``); ``on_episodes`` gets the episodes each tick ended, ``on_step`` the
-    environment after each tick (an observer: a live view draws it)."""
+    ``restart_return`` and ``advice``); ``on_episodes`` gets the episodes each tick ended,
+    ``on_step`` the environment after each tick (an observer: a live view draws it)."""
     if episodes < 1:
         raise ValueError("episodes must be >= 1")
     if restart_return not in RESTART_RETURNS:
@@ -152,6 +156,15 @@ def run_learning(
 
     trials = np.arange(n)
 
+    def prior_at(states: np.ndarray, rows: np.ndarray) -> np.ndarray | None:
+        """The advice's P(s, .) at ``states`` in the trials ``rows`` (0 in the others)."""
+        if advice is None:
+            return None
+        out = np.zeros((n, agent.spec.num_actions))
+        if rows.any():
+            out[rows] = advice(states[rows])
+        return out
+
     def choices(mask: np.ndarray | None) -> tuple:
         """Per trial, of the action just chosen: (follows the favoured action, passed over it,
         Q of the first favoured action, Q of the action)."""
@@ -165,7 +178,8 @@ def run_learning(
 
     def start(rows: np.ndarray, at: np.ndarray) -> None:
         mask = mask_for(at, rows)
-        agent.start(rows, at, mask, kind, sched.xi_now, sched.eta, deviation=sched.rule.deviation)
+        agent.start(rows, at, mask, kind, sched.xi_now, sched.eta, deviation=sched.rule.deviation,
+                    prior=prior_at(at, rows))  # fmt: skip
         sched.first_choices(rows, *choices(mask))
 
     states = np.asarray(env.reset().states)
@@ -201,7 +215,7 @@ def run_learning(
         mask = mask_for(following, going)
         sched.note_cases(active & stops, np.full(n, -1, dtype=np.int64))
         agent.step(active, result.rewards, stops, following, mask, kind, sched.xi_now, sched.eta,
-                   deviation=sched.rule.deviation, defer_update=True)  # fmt: skip
+                   deviation=sched.rule.deviation, defer_update=True, prior=prior_at(following, going))  # fmt: skip
         follows, deviated, q_favoured, q_taken = choices(mask)
         sched.credit(active, agent.deltas, going & follows, going & deviated, q_favoured, q_taken)
         if attempts and restarted.any():

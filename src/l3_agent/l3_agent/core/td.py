@@ -22,7 +22,10 @@ first and updates while the simulator computes (``TDAgent.step(..., defer_update
 
 With a value prior (``ValuePrior``; ``l3_agent.core.value_transfer``) every Q above is
 ``theta . phi(s, a) + P(s, a)``: the source values read through mappings are added at every
-step, and the weights learn what the prior misses.
+step, and the weights learn what the prior misses. A *given* prior (``given_prior``: the
+case-seeded values of ``l3_agent.core.heuristics.case_value_row``) is the same sum with
+``P(s, .)`` written by the caller into the trial's prior row before the kernel reads ``s``
+(``TDAgent.start``/``step``'s ``prior``; the batch engine writes it after its retrieval).
 
 The heuristic ``H`` arrives as a boolean mask of favoured actions per trial and a kind:
 ``advantage`` (Eq. 4 / 12 / 15: ``H = max_b Q - Q(a) + eta`` on favoured actions) or
@@ -160,13 +163,15 @@ def _q_of(theta, feats, q):
 
 class ValuePrior(NamedTuple):
     """``P(s, a) = sum_m weights[m, a] Q_src(s[projections[m]], action_maps[m, a])`` with the
-    source learner's ``theta`` and ``coder`` (``l3_agent.core.value_transfer``); M = 0: none."""
+    source learner's ``theta`` and ``coder`` (``l3_agent.core.value_transfer``); M = 0: none,
+    unless ``given``: then P(s, .) is the trial's prior row as the caller wrote it."""
 
     projections: np.ndarray  # (M, d_source) int64
     action_maps: np.ndarray  # (M, A) int64
     weights: np.ndarray  # (M, A)
     theta: np.ndarray  # (source memory,)
     coder: Coder
+    given: bool = False
 
 
 @njit(cache=True, inline="always")
@@ -189,6 +194,7 @@ def _q_state(state, coder, vp, rows):
     _q_of(rows.theta, rows.feats, rows.q)
     if vp.projections.shape[0] > 0:
         _prior_row(state, vp, rows.point, rows.src_feats, rows.prior)
+    if vp.projections.shape[0] > 0 or vp.given:
         for a in range(rows.q.shape[0]):
             rows.q[a] += rows.prior[a]
 
@@ -441,10 +447,16 @@ def _prior_many(states, vp, out):
         _prior_row(states[k], vp, point, src_feats, out[k])
 
 
-def no_prior(coder: Coder) -> ValuePrior:
-    """The ``ValuePrior`` of a learner without value transfer (M = 0; ``coder`` fixes the type)."""
+def no_prior(coder: Coder, given: bool = False) -> ValuePrior:
+    """The ``ValuePrior`` of a learner without value transfer (M = 0; ``coder`` fixes the type);
+    ``given``: P(s, .) is written by the caller (``given_prior``)."""
     return ValuePrior(np.zeros((0, 1), dtype=np.int64), np.zeros((0, 1), dtype=np.int64), np.zeros((0, 1)),
-                      np.zeros(1), coder)  # fmt: skip
+                      np.zeros(1), coder, given)  # fmt: skip
+
+
+def given_prior(spec: TileCoderSpec) -> ValuePrior:
+    """The prior of a learner whose P(s, .) its caller computes (the case-seeded values)."""
+    return no_prior(make_coder(spec), given=True)
 
 
 class TDAgent:
@@ -567,6 +579,24 @@ class TDAgent:
             return self._no_mask
         return np.ascontiguousarray(mask, dtype=np.bool_)
 
+    def _give_prior(self, rows: np.ndarray, prior: np.ndarray | None) -> None:
+        """Write a given prior P(s, .) of the states about to be read into the trials ``rows``
+        (after the pending updates, which still read the previous state's)."""
+        given = self.value_prior.given
+        if prior is None:
+            if given:
+                raise ValueError("this learner's value prior is given: start and step need prior=")
+            return
+        if not given:
+            raise ValueError("prior= is for a learner built with a given prior (td.given_prior)")
+        prior = np.asarray(prior, dtype=np.float64)
+        if prior.shape != (self.num_trials, self.spec.num_actions):
+            raise ValueError(f"expected a prior of shape {(self.num_trials, self.spec.num_actions)}, got {prior.shape}")
+        if not np.isfinite(prior[rows]).all():
+            raise ValueError("the prior contains NaN or infinity")
+        self.apply_updates()
+        self._learners.prior[rows] = prior[rows]
+
     def start(
         self,
         which: np.ndarray,
@@ -577,11 +607,15 @@ class TDAgent:
         eta: np.ndarray,
         *,
         deviation: float = 0.0,
+        prior: np.ndarray | None = None,
     ) -> np.ndarray:
         """Begin an episode in the trials ``which``: clear traces, pick the first action
-        (``deviation``: ``_choose``'s probability of passing over a favoured action)."""
+        (``deviation``: ``_choose``'s probability of passing over a favoured action; ``prior``:
+        a given prior's P(state, .), (N, A), read in the trials ``which``)."""
+        which = np.asarray(which, dtype=np.bool_)
+        self._give_prior(which, prior)
         _start_kernel(
-            np.asarray(which, dtype=np.bool_),
+            which,
             self.check_states(states),
             self._mask(mask),
             HEURISTIC_KINDS.index(kind),
@@ -609,16 +643,20 @@ class TDAgent:
         *,
         deviation: float = 0.0,
         defer_update: bool = False,
+        prior: np.ndarray | None = None,
     ) -> np.ndarray:
         """Learn from one transition per active trial and return the next actions.
 
         The next actions depend on the weights before this transition's update (step 4), so
         with ``defer_update`` that update waits: for ``apply_updates()``, or the trial's next
         ``step``/``start``, or any read of the weights. A caller runs it while the environment
-        computes the step it just asked for; every result is the same as without.
+        computes the step it just asked for; every result is the same as without. ``prior``: a
+        given prior's P(next_state, .), (N, A), read in the active trials.
         """
+        active = np.asarray(active, dtype=np.bool_)
+        self._give_prior(active, prior)
         _step_kernel(
-            np.asarray(active, dtype=np.bool_),
+            active,
             np.asarray(rewards, dtype=np.float64),
             np.asarray(terminated, dtype=np.bool_),
             self.check_states(next_states),
@@ -637,8 +675,8 @@ class TDAgent:
         return self.actions.copy()
 
     def q_values(self, states: np.ndarray, trial: int) -> np.ndarray:
-        """Q(s, .) of one trial's learned weights (the value prior added, if any) at many states:
-        shape (len(states), A)."""
+        """Q(s, .) of one trial's learned weights (the value prior added, if any; a given prior is
+        its caller's, so not) at many states: shape (len(states), A)."""
         if not 0 <= trial < self.num_trials:
             raise ValueError(f"trial {trial} out of range 0..{self.num_trials - 1}")
         states = np.ascontiguousarray(np.atleast_2d(np.asarray(states, dtype=np.float64)))

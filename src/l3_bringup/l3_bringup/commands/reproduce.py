@@ -485,8 +485,10 @@ TRUST_SCHEDULES = ("xi_decay", "eta_decay", "cutoff", "adaptive", "reuse")
 def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
                      case_bases: tuple[str, ...] = TRUST_CASE_BASES) -> dict:  # fmt: skip
     """SARSA(λ), the paper's L3-SARSA(λ) (the authors' schedule, argmax cases), the value-transfer
-    baselines TiMRLA and MASTER (``l3_bringup.experiments.value_baselines``), and every named schedule
-    (``schedules:`` of the config) with every case base, labelled ``L3-SARSA(λ)[schedule,case base]``."""
+    baselines TiMRLA and MASTER (``l3_bringup.experiments.value_baselines``), every named schedule
+    (``schedules:`` of the config) with every case base, labelled ``L3-SARSA(λ)[schedule,case base]``,
+    and the case-seeded values with every case base, ``L3-SARSA(λ)[values,case base]``
+    (``heuristic.use: values``: the cases seed Q, no H in the choice)."""
     cases = {"heuristic": {"type": "cases"}}
     paper = {**cases, "schedule": {"preset": "paper"}, "case_base": {"construction": "argmax"}}
     out = {"SARSA(λ)": {"heuristic": {"type": "none"}}, "L3-SARSA(λ)": paper,
@@ -496,6 +498,9 @@ def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
         for construction in case_bases:
             out[f"L3-SARSA(λ)[{schedule},{construction}]"] = {
                 **cases, "schedule": {"preset": schedule}, "case_base": {"construction": construction}}  # fmt: skip
+    for construction in case_bases:
+        out[f"L3-SARSA(λ)[values,{construction}]"] = {
+            "heuristic": {"type": "cases", "use": "values"}, "case_base": {"construction": construction}}  # fmt: skip
     return out
 
 

@@ -24,13 +24,13 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from l3_agent.core.heuristics import CaseHeuristic, StateRuleHeuristic, case_mask_row, rule_mask_row
+from l3_agent.core.heuristics import CaseHeuristic, StateRuleHeuristic, case_mask_row, case_value_row, rule_mask_row
 from l3_agent.core.job import JobResult, LearningJob, case_samples, make_agent, make_heuristic
 from l3_agent.core.runner import EpisodeBatch, LearningCurves
 from l3_agent.core.schedule import ScheduleState, credit_step, end_episode, first_choice, heuristic_on, note_case
 from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, observe_trial, start_trial, trial_rows, update_trial
 from l3_casebase.core import CaseBase
-from l3_casebase.core.index import METRICS, NO_GRID, STACK_SIZE, best_case, build_tree, threshold_cost
+from l3_casebase.core.index import METRICS, NO_GRID, STACK_SIZE, best_case, build_tree, nearest, threshold_cost
 from l3_casebase.core.retrieval import check_query, retrieve
 from l3_sim.core.domain import DomainKernel
 from l3_sim.core.physics import COMPILED_PHYSICS, physics_step
@@ -56,6 +56,11 @@ class HeuristicKernel(NamedTuple):
     bound: float  # the largest accepted cost (index.threshold_cost)
     target_to_source: np.ndarray
     action_projection: np.ndarray
+    advice: bool  # the cases seed the values (case_value_row into the prior row), no H in the choice
+    case_returns: np.ndarray  # R of each case (advice)
+    value_scale: float
+    value_margin: float
+    value_sum: bool  # advice: R is the sum over the projections' nearest cases (else the matched case's)
 
 
 class EpisodeArrays(NamedTuple):
@@ -83,9 +88,9 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     retriever = None
     if case_base is not None:
 
-        def retriever(states: np.ndarray):
+        def retriever(states: np.ndarray, projections=spec.projections):
             return retrieve(case_base, states, similarity=spec.similarity, threshold=spec.threshold,
-                            projections=spec.projections)  # fmt: skip
+                            projections=projections)  # fmt: skip
 
     source = make_heuristic(job, retriever, mapping)
     dummy = build_tree(np.zeros((1, 1)), np.ones((1, 1)))
@@ -104,6 +109,11 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
         bound=0.0,
         target_to_source=_EMPTY_I,
         action_projection=_EMPTY_I,
+        advice=False,
+        case_returns=_EMPTY_F,
+        value_scale=0.0,
+        value_margin=0.0,
+        value_sum=False,
     )
     if source is None:
         return HeuristicKernel(**base)
@@ -120,7 +130,12 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     return HeuristicKernel(
         **{
             **base,
-            "type": CASES,
+            "type": NO_HEURISTIC if spec.seeds_values else CASES,
+            "advice": spec.seeds_values,
+            "case_returns": np.ascontiguousarray(case_base.expected_returns, dtype=np.float64),
+            "value_scale": float(spec.value_scale),
+            "value_margin": float(spec.value_margin),
+            "value_sum": spec.value_projections == "sum",
             "tree": case_base.tree(),
             "grid": case_base.grid(spec.similarity),
             "case_actions": case_base.actions,
@@ -146,10 +161,24 @@ def _case_mask(state, hk, mask_row, point, stack):
 
 
 @njit(cache=True, inline="always")
-def _mask_for(i, state, hk, sched, srule, mask_row, point, stack):
+def _mask_for(i, state, hk, sched, srule, mask_row, prior_row, point, stack):
     """Trial i's favoured actions at ``state`` (none once its schedule switched H off) into its
-    row of the mask, and the case behind them into its schedule (``note_case``); ``point`` and
-    ``stack`` are its retrieval scratch rows."""
+    row of the mask, and the case behind them into its schedule (``note_case``); with advice,
+    the case-seeded values Phi(state, .) into its prior row. ``point`` and ``stack`` are its
+    retrieval scratch rows."""
+    if hk.advice:
+        case = _case_mask(state, hk, mask_row, point, stack)
+        value = 0.0
+        if case >= 0 and hk.value_sum:
+            for k in range(hk.projections.shape[0]):
+                for j in range(hk.projections.shape[1]):
+                    point[j] = state[hk.projections[k, j]]
+                near, _ = nearest(hk.tree, hk.grid, point, hk.metric, hk.bound, stack)
+                if near >= 0:
+                    value += hk.case_returns[near]
+        elif case >= 0:
+            value = hk.case_returns[case]
+        case_value_row(mask_row, value, hk.value_scale, hk.value_margin, prior_row)
     case = -1
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
         mask_row.fill(False)
@@ -180,7 +209,7 @@ def _noted_choice(i, mask_row, q_row, lr, sched):
 def _begin(starts, ep, hk, sched, srule, rule, coder, vp, lr, mask):
     for i in range(ep.state.shape[0]):
         ep.state[i, :] = starts[i, 0]
-        _mask_for(i, ep.state[i], hk, sched, srule, mask[i], ep.point[i], ep.stack[i])
+        _mask_for(i, ep.state[i], hk, sched, srule, mask[i], lr.prior[i], ep.point[i], ep.stack[i])
         start_trial(i, ep.state[i], mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, vp,
                     lr, trial_rows(lr, i))  # fmt: skip
         _noted_choice(i, mask[i], lr.q[i], lr, sched)
@@ -205,12 +234,13 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         ep.env_steps[i] += 1
         truncated = not terminated and ep.env_steps[i] >= max_steps
         ep.total[i] += reward
-        if hk.type != NO_HEURISTIC:  # (without a heuristic the mask stays all False)
+        if hk.type != NO_HEURISTIC or hk.advice:  # (without either the mask stays all False)
             if terminated:
                 mask_row.fill(False)
+                rows.prior.fill(0.0)
                 note_case(i, -1, sched, srule)
             else:
-                _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
+                _mask_for(i, state, hk, sched, srule, mask_row, rows.prior, point, stack)
         delta, cut = observe_trial(i, reward, terminated, state, mask, hk.kind, sched.eta, sched.xi_now,
                                    srule.deviation, rule, coder, vp, lr, rows)  # fmt: skip
         if terminated:
@@ -235,7 +265,7 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         if ep.episode[i] < episodes:
             for k in range(state.shape[0]):
                 state[k] = starts[i, ep.episode[i], k]
-            _mask_for(i, state, hk, sched, srule, mask_row, point, stack)
+            _mask_for(i, state, hk, sched, srule, mask_row, rows.prior, point, stack)
             start_trial(i, state, mask, hk.kind, sched.eta, sched.xi_now, srule.deviation, rule.epsilon, coder, vp,
                         lr, rows)  # fmt: skip
             _noted_choice(i, mask_row, rows.q, lr, sched)

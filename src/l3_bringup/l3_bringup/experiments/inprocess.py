@@ -164,7 +164,7 @@ def case_retriever(case_base: CaseBase, job: LearningJob):
     spec = job.heuristic
     projections = None if spec.projections is None else np.asarray(spec.projections)
 
-    def retriever(states: np.ndarray):
+    def retriever(states: np.ndarray, projections: np.ndarray | None = projections):
         return retrieve(
             case_base, states, similarity=spec.similarity, threshold=spec.threshold, projections=projections
         )
