@@ -24,6 +24,7 @@ MODULE_KEYS = {
     "numpy": "python3-numpy",
     "scipy": "python3-scipy",
     "yaml": "python3-yaml",
+    "jsonschema": "python3-jsonschema",
     "matplotlib": "python3-matplotlib",
     "tqdm": "python3-tqdm",
     "numba": "python3-numba",

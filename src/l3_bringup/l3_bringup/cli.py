@@ -32,7 +32,7 @@ import signal
 import sys
 from pathlib import Path
 
-from l3_bringup.experiments.settings import Experiment, command_line_overrides, load_experiment
+from l3_bringup.experiments.settings import Experiment, checked_experiment, command_line_overrides, load_experiment
 
 DEFAULT_CONFIG = {"demo": "demo", "run": "mountain_car", "stage": "demo"}
 
@@ -53,7 +53,7 @@ def _cluster(args):
 def _experiment(args) -> Experiment:
     over = command_line_overrides(trials=getattr(args, "trials", None), episodes=getattr(args, "episodes", None),
                                   seed=getattr(args, "seed", None), sets=getattr(args, "set", None))  # fmt: skip
-    return Experiment(load_experiment(args.config, over))
+    return checked_experiment(load_experiment(args.config, over))
 
 
 def cmd_demo(args) -> int:
@@ -362,7 +362,7 @@ def cold_cache_notice(environ: dict | None = None) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from l3_bringup.experiments.errors import ClusterRunError
+    from l3_bringup.experiments.errors import ClusterRunError, SettingsError
     from l3_common.service import PeerUnavailable, RemoteError
 
     args = parser().parse_args(argv)
@@ -395,6 +395,11 @@ def main(argv: list[str] | None = None) -> int:
         if not signals:
             print(f"l3: {exc}", file=sys.stderr)
             return 1
+    except SettingsError as exc:  # every problem of the settings, one line each, before any stage
+        if not signals:
+            for line in exc.lines:
+                print(f"l3: settings: {line}", file=sys.stderr)
+            return 2
     except (FileNotFoundError, FileExistsError, ValueError, KeyError) as exc:
         if not signals:
             print(f"l3: error: {exc.args[0] if isinstance(exc, KeyError) and exc.args else exc}", file=sys.stderr)

@@ -8,6 +8,7 @@ for CB-HARL, a case retriever. The agent node and the in-process runner both cal
 
 from __future__ import annotations
 
+import difflib
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, fields
 
@@ -37,7 +38,11 @@ def _build(cls, data: dict | None, where: str, rename: dict[str, str] | None = N
     known = {f.name for f in fields(cls)}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise ValueError(f"{where}: unknown key(s) {unknown}; known: {sorted(known)}")
+        hints = []
+        for key in unknown:
+            close = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)
+            hints.append(f"{key!r} (did you mean {close[0]!r}?)" if close else repr(key))
+        raise ValueError(f"{where}: unknown key(s) {', '.join(hints)}; known: {sorted(known)}")
     for key in ("tile_widths", "input_order", "scope"):
         if isinstance(data.get(key), list):
             data[key] = tuple(data[key])

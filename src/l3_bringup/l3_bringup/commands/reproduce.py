@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from l3_bringup.experiments.inprocess import run_mapping
-from l3_bringup.experiments.settings import Experiment, deep_merge, load_experiment
+from l3_bringup.experiments.settings import Experiment, checked_experiment, deep_merge, load_experiment
 from l3_bringup.experiments.stages import HERE, Placement, run_experiment
 from l3_bringup.provenance import run_record
 from l3_bringup.reports import plots
@@ -47,7 +47,7 @@ def table5(config: str = "humanoid", seeds: int = 10, overrides: dict | None = N
 def _mapping_table(config: str, seeds: int, overrides: dict | None, name: str, paper: dict[str, str],
                    runs_dir: Path) -> str:  # fmt: skip
     """Learn the experiment's mapping with ``seeds`` seeds; count those whose table holds ``paper``."""
-    exp = Experiment(load_experiment(config, overrides))
+    exp = checked_experiment(load_experiment(config, overrides))
     s = exp.settings
     run_dir = new_run_dir(f"{exp.name}-{name}", runs_dir)
     per_seed, times = {}, []
@@ -200,7 +200,7 @@ def pairing(config: str = "humanoid", overrides: dict | None = None, place: Plac
     from l3_bringup.experiments.inprocess import case_retriever, run_source
     from l3_sim.core import make_domain
 
-    exp = Experiment(load_experiment(config, _humanoid_overrides(overrides, quick)))
+    exp = checked_experiment(load_experiment(config, _humanoid_overrides(overrides, quick)))
     s = exp.settings
     run_dir = new_run_dir(f"{exp.name}-pairing", place.runs_dir)
     source = run_source(exp.source_job(exp.constructions()), s["source"]["domain"], workers=place.workers)
@@ -325,7 +325,7 @@ def _run(config: str, overrides: dict | None, suffix: str, place: Placement, alg
     settings = load_experiment(config, overrides)
     if algorithms is not None:
         settings["algorithms"] = algorithms
-    exp = Experiment(settings)
+    exp = checked_experiment(settings)
     run_dir = start_run_dir(exp, f"{exp.name}-{suffix}", place.runs_dir, resume=place.resume)
     outputs, backend = run_experiment(exp, run_dir, workers=place.workers, ray=place.ray,
                                       resume=place.resume is not None)  # fmt: skip

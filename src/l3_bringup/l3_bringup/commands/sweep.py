@@ -34,7 +34,7 @@ from pathlib import Path
 
 import yaml
 
-from l3_bringup.experiments.settings import Experiment, config_path, load_experiment, set_dotted
+from l3_bringup.experiments.settings import Experiment, checked_experiment, config_path, load_experiment, set_dotted
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,7 @@ def load_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
         settings = copy.deepcopy(base)
         for key, value in values.items():
             _set_dotted(settings, key, value)
-        Experiment(settings).labels  # noqa: B018 - validates the algorithms section
+        checked_experiment(settings)  # every point is checked before the first runs
         points.append(SweepPoint(k, values, settings))
     return str(spec.get("sweep", path.stem)), points
 

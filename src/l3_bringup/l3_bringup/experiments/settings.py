@@ -8,6 +8,7 @@ resolved settings; the run folder stores them as ``config.yaml``.
 from __future__ import annotations
 
 import copy
+import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -16,6 +17,9 @@ import yaml
 
 from l3_agent.core.job import LearningJob
 from l3_casebase.core import required_samples
+
+from .errors import SettingsError
+from .schema import TRANSFERS, settings_problems
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 
@@ -220,3 +224,41 @@ class Experiment:
             heuristic.setdefault("action_projection", s["target"].get("action_projection"))
         job["label"] = label
         return LearningJob.from_dict(job)
+
+    def job_problems(self) -> list[str]:
+        """Build every job of the experiment (the source job with every case base, each
+        learner's target job; value transfer with a stand-in, its real one needs the source
+        run): the job dataclasses' checks, one line per stage or learner that fails."""
+        lines = []
+        try:
+            self.source_job(self.constructions())
+        except (ValueError, KeyError, TypeError) as exc:
+            lines.append(f"source: {exc}")
+        shared = ""  # a problem of the target section itself is said once, not per learner
+        try:
+            LearningJob.from_dict(self._job_dict("target", 1))
+        except (ValueError, KeyError, TypeError) as exc:
+            shared = str(exc)
+            lines.append(f"target: {exc}")
+        stand_ins = {name: {"method": "none"} for name in TRANSFERS}
+        for label in self.labels:
+            try:
+                self.target_job(label, stand_ins)
+            except (ValueError, KeyError, TypeError) as exc:
+                if str(exc) != shared:
+                    lines.append(f"algorithms.{label}: {exc}")
+        baseline = self.settings.get("baseline")
+        if baseline is not None and baseline not in self.labels:
+            close = difflib.get_close_matches(str(baseline), self.labels, n=1)
+            hint = f"did you mean {close[0]!r}?" if close else f"learners: {self.labels}"
+            lines.append(f"baseline: {baseline!r} is not a learner of algorithms ({hint})")
+        return lines
+
+
+def checked_experiment(settings: dict) -> Experiment:
+    """The ``Experiment`` of ``settings`` once they pass the schema (``schema.SCHEMA``) and every
+    job builds; else ``SettingsError`` with one line per problem, before anything runs."""
+    lines = settings_problems(settings) or Experiment(settings).job_problems()
+    if lines:
+        raise SettingsError(lines)
+    return Experiment(settings)
