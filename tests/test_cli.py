@@ -81,3 +81,27 @@ def test_a_first_run_says_it_is_compiling(tmp_path):
     (cache / "l3_agent" / "td._step_kernel-406.py311.nbi").write_bytes(b"")
     assert cold_cache_notice({"NUMBA_CACHE_DIR": str(cache)}) is None
     assert cold_cache_notice({}) is None  # no on-disk cache configured: nothing to say
+
+
+def test_a_bug_prints_its_traceback_and_a_bad_argument_one_line(monkeypatch, capsys):
+    """A ValueError out of the program's own code is a bug (its traceback, exit 70), never "bad
+    argument"; a UsageError is one line, exit 2."""
+    from l3_bringup.experiments import graph
+    from l3_bringup.experiments.errors import UsageError
+
+    def broken(*args, **kwargs):
+        raise ValueError("index 7 is out of bounds")  # what a slip in the code would raise
+
+    monkeypatch.setattr(graph, "params_file_text", broken)
+    assert main(["params", "demo"]) == 70
+    err = capsys.readouterr().err
+    assert "Traceback (most recent call last)" in err and "ValueError: index 7 is out of bounds" in err
+    assert err.rstrip().splitlines()[-1].startswith("l3: internal error: a bug in l3, not a bad argument")
+    assert "l3: error:" not in err
+
+    def refused(*args, **kwargs):
+        raise UsageError("--learner 'x' is not a learner of 'demo'")
+
+    monkeypatch.setattr(graph, "params_file_text", refused)
+    assert main(["params", "demo"]) == 2
+    assert capsys.readouterr().err == "l3: error: --learner 'x' is not a learner of 'demo'\n"

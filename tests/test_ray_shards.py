@@ -154,6 +154,8 @@ def test_a_worker_killed_mid_shard_is_retried_and_the_result_is_unchanged(cluste
 
 
 def test_a_cluster_that_loses_every_worker_fails_clearly_and_resume_finishes_the_run(cluster, tmp_path):
+    """The run splits as the cluster's 2 CPUs say; it resumes on 3 CPUs with the plan's split,
+    reusing every finished shard."""
     overrides = deep_merge(MOUNTAIN_CAR, {"target": {"episodes": 400}})
     exp = experiment("mountain_car", overrides)
     run_dir = start_run_dir(exp, "resume", tmp_path)
@@ -171,22 +173,24 @@ def test_a_cluster_that_loses_every_worker_fails_clearly_and_resume_finishes_the
     remover.start()
     try:
         with pytest.raises(ClusterRunError, match="no CPU for 3 s") as failure:
-            run_on_ray(exp, RayCluster(cluster.address, shards=3, lost_after_s=3.0), run_dir, progress=False)
+            run_on_ray(exp, RayCluster(cluster.address, lost_after_s=3.0), run_dir, progress=False)
     finally:
         remover.join()
-        cluster.add_node(num_cpus=1)
-        cluster.add_node(num_cpus=1)
+        for _ in range(3):  # one CPU more than the run started with
+            cluster.add_node(num_cpus=1)
         cluster.wait_for_nodes()
     assert f"--resume {run_dir}" in str(failure.value)
     assert "\n" not in str(failure.value)  # one line, as docs/sweeps.md promises
     kept = {p: p.stat().st_mtime_ns for p in target.rglob("*+*.npz")}
-    assert 1 <= len(kept) < 3 * len(exp.labels)
+    assert 1 <= len(kept) < 2 * len(exp.labels)
     with pytest.raises(ClusterRunError, match="already holds shards"):
-        run_on_ray(exp, RayCluster(cluster.address, shards=3), run_dir, progress=False)
-    got = run_on_ray(exp, RayCluster(cluster.address, shards=3), run_dir, progress=False, resume=True)
+        run_on_ray(exp, RayCluster(cluster.address), run_dir, progress=False)
+    with pytest.raises(ClusterRunError, match="started with 2 shards per job, not --shards 3"):
+        run_on_ray(exp, RayCluster(cluster.address, shards=3), run_dir, progress=False, resume=True)
+    got = run_on_ray(exp, RayCluster(cluster.address), run_dir, progress=False, resume=True)
     assert {p: p.stat().st_mtime_ns for p in kept} == kept  # the finished shards were not run again
-    assert len(list(target.rglob("*+*.npz"))) == 3 * len(exp.labels)
-    assert got.execution["resumed_shards"] >= len(kept)
+    assert len(list(target.rglob("*+*.npz"))) == 2 * len(exp.labels)  # the plan's split, not the 3 CPUs'
+    assert got.execution["resumed_shards"] >= len(kept) and got.execution["shards_per_job"] == 2
     assert_same_run(exp, got, local_run("mountain_car", overrides))
 
 
@@ -209,6 +213,25 @@ def test_l3_run_on_ray_writes_the_local_runs_metrics_and_bag(cluster, tmp_path, 
     assert set(bag_a.curves) == set(bag_b.curves) == set(a["run"]["algorithms"])
     for label in bag_a.curves:
         np.testing.assert_array_equal(bag_b.curves[label].returns, bag_a.curves[label].returns)
+
+
+def test_a_resume_from_another_commit_is_refused_in_one_line(tmp_path, monkeypatch):
+    from l3_bringup import provenance
+    from l3_bringup.experiments.cluster import resumed_plan, write_plan
+
+    root = tmp_path / "run" / "shards"
+    monkeypatch.setattr(provenance, "_SOURCE_AT_START", ("a" * 40, False))
+    write_plan(root, 4)
+    assert resumed_plan(root, RayCluster("local"))["shards_per_job"] == 4
+    assert resumed_plan(root, RayCluster("local", shards=4))["shards_per_job"] == 4
+    monkeypatch.setattr(provenance, "_SOURCE_AT_START", ("b" * 40, False))
+    with pytest.raises(ClusterRunError) as err:
+        resumed_plan(root, RayCluster("local"))
+    assert str(err.value) == (f"{root.parent} was started at commit {'a' * 12}, this checkout is at {'b' * 12}: "
+                              f"resume it from that commit (git checkout {'a' * 12}) or start a new run")  # fmt: skip
+    monkeypatch.setattr(provenance, "_SOURCE_AT_START", ("a" * 40, True))
+    with pytest.raises(ClusterRunError, match=r"this checkout is at a{12} with local changes"):
+        resumed_plan(root, RayCluster("local"))
 
 
 def test_bad_ray_options_are_refused_before_anything_runs(tmp_path, capsys):

@@ -20,8 +20,9 @@
 
 Every command that computes something prints progress, then its table, and as its last
 line the run folder. Exit codes: 0 done; 1 a node refused or did not answer (one line on
-standard error: the service, the status code, the message); 2 a bad argument or setting;
-128 + N stopped by signal N.
+standard error: the service, the status code, the message; or a run on Ray stopped); 2 a bad
+argument or setting (one line each: ``UsageError``, ``SettingsError``); 70 a bug of the program
+(its traceback, then one line saying so); 128 + N stopped by signal N.
 """
 
 from __future__ import annotations
@@ -30,8 +31,10 @@ import argparse
 import os
 import signal
 import sys
+import traceback
 from pathlib import Path
 
+from l3_bringup.experiments.errors import ClusterRunError, SettingsError, UsageError
 from l3_bringup.experiments.settings import Experiment, checked_experiment, command_line_overrides, load_experiment
 
 DEFAULT_CONFIG = {"demo": "demo", "run": "mountain_car", "stage": "demo"}
@@ -40,10 +43,10 @@ DEFAULT_CONFIG = {"demo": "demo", "run": "mountain_car", "stage": "demo"}
 def _cluster(args):
     """The ``RayCluster`` of ``--ray``/``--shards`` (None without ``--ray``)."""
     if getattr(args, "resume", None) is not None and not args.ray:
-        raise ValueError("--resume continues a run on Ray: give --ray ADDRESS too")
+        raise UsageError("--resume continues a run on Ray: give --ray ADDRESS too")
     if not args.ray:
         if args.shards is not None:
-            raise ValueError("--shards splits trials over a Ray cluster: give --ray ADDRESS too")
+            raise UsageError("--shards splits trials over a Ray cluster: give --ray ADDRESS too")
         return None
     from l3_bringup.experiments.cluster import RayCluster
 
@@ -67,7 +70,7 @@ def cmd_run(args) -> int:
         str(args.resume / "config.yaml") if args.resume is not None else DEFAULT_CONFIG["run"])  # fmt: skip
     if args.backend == "graph":
         if args.ray or args.resume is not None:
-            raise ValueError("--ray and --resume run an experiment's trials as shards in process, not the graph")
+            raise UsageError("--ray and --resume run an experiment's trials as shards in process, not the graph")
         return cmd_demo(args)
     from l3_bringup.experiments.stages import run_experiment
     from l3_bringup.reports.metrics import PAPER_TABLE2, format_table2
@@ -76,7 +79,7 @@ def cmd_run(args) -> int:
     exp = _experiment(args)
     cluster = _cluster(args)
     if args.live and cluster is not None:
-        raise ValueError("--live serves a run in this process; a run on Ray (--ray) shows its progress bars")
+        raise UsageError("--live serves a run in this process; a run on Ray (--ray) shows its progress bars")
     run_dir = start_run_dir(exp, exp.name, args.runs_dir, resume=args.resume)
     view = None
     if args.live:  # (only then: a run without --live builds none of it)
@@ -125,7 +128,7 @@ def cmd_reproduce(args) -> int:
     config = args.config or ("humanoid" if humanoid else "mountain_car")
     cluster = _cluster(args)
     if cluster is not None and args.what in ("table1", "table5", "pairing"):
-        raise ValueError(f"reproduce {args.what} runs in this process (its work is not trials of learners): "
+        raise UsageError(f"reproduce {args.what} runs in this process (its work is not trials of learners): "
                          "drop --ray")  # fmt: skip
     place = Placement(args.workers, cluster, args.resume, args.runs_dir)  # (--resume without --ray: refused)
     if args.what in ("table1", "table5"):
@@ -190,7 +193,7 @@ def cmd_results(args) -> int:
     root = Path.cwd()
     if args.action == "export":
         if args.run is None or args.name is None:
-            raise ValueError("results export takes RUN_DIR NAME (the run folder, then docs/results/NAME)")
+            raise UsageError("results export takes RUN_DIR NAME (the run folder, then docs/results/NAME)")
         print(results.export(args.run, root / "docs" / "results" / args.name, command=args.command,
                              wall_s=args.wall_s, allow_dirty=args.allow_dirty))  # fmt: skip
         return 0
@@ -362,7 +365,6 @@ def cold_cache_notice(environ: dict | None = None) -> str | None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from l3_bringup.experiments.errors import ClusterRunError, SettingsError
     from l3_common.service import PeerUnavailable, RemoteError
 
     args = parser().parse_args(argv)
@@ -400,15 +402,19 @@ def main(argv: list[str] | None = None) -> int:
             for line in exc.lines:
                 print(f"l3: settings: {line}", file=sys.stderr)
             return 2
-    except (FileNotFoundError, FileExistsError, ValueError, KeyError) as exc:
+    except (UsageError, FileNotFoundError, FileExistsError) as exc:
         if not signals:
-            print(f"l3: error: {exc.args[0] if isinstance(exc, KeyError) and exc.args else exc}", file=sys.stderr)
+            print(f"l3: error: {exc}", file=sys.stderr)
             return 2
     except KeyboardInterrupt:
         pass
     except Exception:
         if not signals:  # a signal shuts rclpy's context down under a running call: that error is the stop
-            raise
+            traceback.print_exc()
+            said = (f"l3: internal error: a bug in l3, not a bad argument (the traceback is above; what "
+                    f"`l3 {args.command}` had finished is in its run folder, printed as it went)")  # fmt: skip
+            print(said, file=sys.stderr)
+            return 70
     name = signal.Signals(signals[0]).name if signals else "SIGINT"
     print(STOPPED.format(name), file=sys.stderr)
     return 128 + (signals[0] if signals else signal.SIGINT)

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import yaml
 
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.settings import Experiment
 
 STAGES = ("source", "mapping", "target")
@@ -52,7 +53,7 @@ def stage(exp: Experiment, which: str, *, ns: str, learner: str | None = None, p
         label = learner or next((k for k in exp.labels if (s["algorithms"][k] or {}).get("heuristic", {})
                                  .get("type") == "cases"), exp.labels[0])  # fmt: skip
         if label not in exp.labels:
-            raise ValueError(f"--learner {label!r} is not a learner of {exp.name!r}; learners: {exp.labels}")
+            raise UsageError(f"--learner {label!r} is not a learner of {exp.name!r}; learners: {exp.labels}")
         job, experiment_stage = exp.target_job(label), "target"
     elif which == "source":
         job, experiment_stage = exp.source_job(exp.constructions()), "source"
@@ -120,7 +121,7 @@ def casebase(action: str, *, ns: str, name: str = "", limit: int = 20, states: l
                 print(f"P=({problem}) A={c.action_name} R={c.expected_return:.3f}")
             return 0
         if not states:
-            raise ValueError("query needs at least one --state (comma-separated values)")
+            raise UsageError("query needs at least one --state (comma-separated values)")
         problems = np.array([[float(v) for v in row.split(",")] for row in states])
         request = QueryCases.Request(
             name=name,
@@ -164,7 +165,7 @@ def mapper(action: str, *, ns: str, target_action: str = "") -> int:
                 print(f"  {t} -> {m.source_actions[s]}")
             return 0
         if not target_action:
-            raise ValueError("map needs a target action name, e.g. `l3 mapper map north`")
+            raise UsageError("map needs a target action name, e.g. `l3 mapper map north`")
         r = caller.call(MapAction, f"{base}/map", MapAction.Request(target_action=target_action))
         print(f"{target_action} -> {r.source_action}")
         return 0
@@ -175,10 +176,10 @@ def mapper(action: str, *, ns: str, target_action: str = "") -> int:
 def params(config: str, out: Path | None) -> int:
     """``l3 params CONFIG``: the nodes' ROS parameter file of an experiment (``ros2 launch``)."""
     from l3_bringup.experiments.graph import node_parameters, params_file_text
-    from l3_bringup.experiments.settings import load_experiment
+    from l3_bringup.experiments.settings import checked_experiment, load_experiment
 
     name = Path(config).stem  # (a packaged name, or a file's)
-    text = params_file_text(name, node_parameters(Experiment(load_experiment(config)).settings))
+    text = params_file_text(name, node_parameters(checked_experiment(load_experiment(config)).settings))
     if out is None:
         print(text, end="")
         return 0

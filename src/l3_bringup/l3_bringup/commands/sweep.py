@@ -34,6 +34,7 @@ from pathlib import Path
 
 import yaml
 
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.settings import Experiment, checked_experiment, config_path, load_experiment, set_dotted
 
 
@@ -56,10 +57,10 @@ def _set_dotted(settings: dict, key: str, value) -> None:
     if key == "algorithms" and isinstance(value, list):
         unknown = [v for v in value if v not in settings["algorithms"]]
         if unknown:
-            raise ValueError(f"sweep: unknown algorithm label(s) {unknown}; known: {list(settings['algorithms'])}")
+            raise UsageError(f"sweep: unknown algorithm label(s) {unknown}; known: {list(settings['algorithms'])}")
         settings["algorithms"] = {k: settings["algorithms"][k] for k in value}
         if settings["baseline"] not in value:
-            raise ValueError(f"sweep: the algorithms {value} must include the baseline {settings['baseline']!r}")
+            raise UsageError(f"sweep: the algorithms {value} must include the baseline {settings['baseline']!r}")
         return
     set_dotted(settings, key, value)
 
@@ -70,7 +71,7 @@ def load_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
     spec = yaml.safe_load(path.read_text()) or {}
     unknown = sorted(set(spec) - {"sweep", "experiment", "overrides", "grid"})
     if unknown:
-        raise ValueError(f"sweep file {path}: unknown key(s) {unknown}")
+        raise UsageError(f"sweep file {path}: unknown key(s) {unknown}")
     experiment = str(spec.get("experiment", "mountain_car"))
     if not Path(experiment).is_absolute() and (path.parent / experiment).is_file():
         experiment = str(path.parent / experiment)
@@ -78,7 +79,7 @@ def load_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
     base = load_experiment(experiment, spec.get("overrides") or {})
     grid = spec.get("grid") or {}
     if not isinstance(grid, dict) or not all(isinstance(v, list) and v for v in grid.values()):
-        raise ValueError(f"sweep file {path}: grid must map setting keys to non-empty lists")
+        raise UsageError(f"sweep file {path}: grid must map setting keys to non-empty lists")
     points = []
     for k, combo in enumerate(itertools.product(*grid.values())):
         values = dict(zip(grid, combo, strict=True))
@@ -115,7 +116,7 @@ def run_sweep(
     """Run every point; returns the sweep folder (sweep.json, sweep.md, one run folder per point)."""
     name, points = load_sweep(path)
     if resume is not None and cluster is None:
-        raise ValueError("--resume finishes a sweep on Ray: give --ray ADDRESS too")
+        raise UsageError("--resume finishes a sweep on Ray: give --ray ADDRESS too")
     out_dir = Path(resume) if resume is not None else Path(out_root) / name
     if resume is None and out_dir.exists():
         raise FileExistsError(f"sweep folder {out_dir} exists: finish it with --ray ADDRESS --resume {out_dir}, "

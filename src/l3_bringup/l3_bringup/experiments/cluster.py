@@ -15,11 +15,15 @@ yields beyond what the caller already had, so the progress bars never count twic
 result is the same. Every finished shard is written to the run folder (``shards.ShardStore``)
 as it arrives; a run that stops (a cluster without CPUs for ``lost_after_s``, a shard that
 failed, Ctrl-C) raises ``ClusterRunError`` naming what is kept, and
-``run_on_ray(..., resume=True)`` on the same run folder runs only the missing shards.
+``run_on_ray(..., resume=True)`` on the same run folder runs only the missing shards. The run's
+plan (``shards/plan.json``: shards per job and the commit it started from) is written before
+the first shard: a resumed run splits as the plan says, whatever the cluster's size now, and
+refuses another ``--shards`` or another checkout in one line.
 """
 
 from __future__ import annotations
 
+import json
 import math
 import queue
 import threading
@@ -30,7 +34,7 @@ from pathlib import Path
 import numpy as np
 
 from l3_agent.core.job import LearningJob
-from l3_bringup.experiments.errors import ClusterRunError
+from l3_bringup.experiments.errors import ClusterRunError, UsageError
 from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, value_baselines
 from l3_bringup.experiments.shards import Shard, ShardResult, ShardStore, join, run_shard, split_trials
 from l3_bringup.progress import EpisodeProgress
@@ -56,11 +60,11 @@ class RayCluster:
 
     def __post_init__(self) -> None:
         if not self.address:
-            raise ValueError("a Ray address is needed: local, auto, host:port or ray://host:port")
+            raise UsageError("a Ray address is needed: local, auto, host:port or ray://host:port")
         if self.shards is not None and self.shards < 1:
-            raise ValueError(f"shards must be >= 1, got {self.shards}")
+            raise UsageError(f"shards must be >= 1, got {self.shards}")
         if self.max_retries < 0 or not self.lost_after_s > 0:
-            raise ValueError("max_retries must be >= 0 and lost_after_s > 0")
+            raise UsageError("max_retries must be >= 0 and lost_after_s > 0")
 
 
 def connect(cluster: RayCluster):
@@ -135,7 +139,7 @@ class _Task:
 class _Driver:
     """Submits shards, follows their progress and collects their results."""
 
-    def __init__(self, ray, cluster: RayCluster, store: ShardStore, progress: bool):
+    def __init__(self, ray, cluster: RayCluster, store: ShardStore, progress: bool, per_job: int | None = None):
         self.ray, self.cluster, self.store, self.progress = ray, cluster, store, progress
         remote = ray.remote(num_cpus=1, max_retries=cluster.max_retries)
         self._shard = remote(shard_task)
@@ -143,8 +147,8 @@ class _Driver:
         self.bars: dict[str, EpisodeProgress] = {}
         self.resumed = 0  # shards loaded from the store instead of run
         self._no_cpu_since: float | None = None
-        # shards per job: as asked, else the cluster's CPUs when the run starts
-        self.per_job = cluster.shards or max(1, int(ray.cluster_resources().get("CPU", 1)))
+        # shards per job: the run plan's (a resumed run), else as asked, else the cluster's CPUs now
+        self.per_job = per_job or cluster.shards or max(1, int(ray.cluster_resources().get("CPU", 1)))
 
     def shards_of(self, job: LearningJob) -> list[Shard]:
         return split_trials(job.trials, self.per_job)
@@ -236,6 +240,45 @@ class _Driver:
                                   f"{self.cluster.lost_after_s:.0f} s (every worker lost)")  # fmt: skip
 
 
+PLAN_FILE = "plan.json"
+
+
+def write_plan(root: Path, shards_per_job: int) -> None:
+    """The run's shard plan, beside its shards from the start: the split of every job's trials
+    and the checkout the run started from (``provenance.source_at_start``)."""
+    from l3_bringup.provenance import source_at_start
+
+    commit, dirty = source_at_start()
+    root.mkdir(parents=True, exist_ok=True)
+    plan = {"shards_per_job": int(shards_per_job), "git_commit": commit, "git_dirty": dirty}
+    (root / PLAN_FILE).write_text(json.dumps(plan, indent=1))
+
+
+def resumed_plan(root: Path, cluster: RayCluster) -> dict | None:
+    """The plan of the run being resumed (None: a run started before plans were written, which
+    splits as the cluster says). ``ClusterRunError`` in one line when ``--shards`` or the
+    checkout differ from the plan's: shards of another split or another commit are not the
+    same run."""
+    from l3_bringup.provenance import source_at_start
+
+    path = root / PLAN_FILE
+    if not path.is_file():
+        return None
+    plan = json.loads(path.read_text())
+    run_dir = root.parent
+    if cluster.shards is not None and cluster.shards != plan["shards_per_job"]:
+        raise ClusterRunError(f"{run_dir} was started with {plan['shards_per_job']} shards per job, not "
+                              f"--shards {cluster.shards}: resume it without --shards")  # fmt: skip
+    commit, dirty = source_at_start()
+    if plan.get("git_commit") and commit and (plan["git_commit"], plan.get("git_dirty")) != (commit, dirty):
+        started = plan["git_commit"][:12] + (" with local changes" if plan.get("git_dirty") else "")
+        now = commit[:12] + (" with local changes" if dirty else "")
+        back = plan["git_commit"][:12]
+        raise ClusterRunError(f"{run_dir} was started at commit {started}, this checkout is at {now}: resume "
+                              f"it from that commit (git checkout {back}) or start a new run")  # fmt: skip
+    return plan
+
+
 def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True, resume: bool = False) -> RunOutputs:
     """The experiment's stages with every job's trials as shards on ``cluster`` (module
     docstring); finished shards under ``run_dir/shards``. ``resume``: reuse those (else the
@@ -247,8 +290,11 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
     if not resume and store.root.exists() and any(store.root.iterdir()):
         raise ClusterRunError(f"{run_dir} already holds shards of a run: resume it (--resume {run_dir}) or use "
                               "another folder")  # fmt: skip
+    planned = resumed_plan(store.root, cluster) if resume else None
     ray = connect(cluster)
-    driver = _Driver(ray, cluster, store, progress)
+    driver = _Driver(ray, cluster, store, progress, per_job=None if planned is None else planned["shards_per_job"])
+    if planned is None:
+        write_plan(store.root, driver.per_job)
     s = exp.settings
     try:
         timings: dict[str, float] = {}

@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from l3_agent.core.runner import LearningCurves
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.settings import Experiment
 
 
@@ -58,7 +59,7 @@ def value_baselines(exp: Experiment, source, target_to_source) -> tuple[dict | N
     if not exp.value_baselines():
         return None, {}
     if source is None:
-        raise ValueError(f"{exp.value_baselines()} transfer the source's values: run the source stage in "
+        raise UsageError(f"{exp.value_baselines()} transfer the source's values: run the source stage in "
                          "process (source.backend: inprocess)")  # fmt: skip
     from l3_bringup.experiments.value_baselines import baseline_transfers
 

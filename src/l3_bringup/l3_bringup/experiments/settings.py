@@ -18,7 +18,7 @@ import yaml
 from l3_agent.core.job import LearningJob
 from l3_casebase.core import required_samples
 
-from .errors import SettingsError
+from .errors import SettingsError, UsageError
 from .schema import TRANSFERS, settings_problems
 
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
@@ -61,7 +61,7 @@ def set_dotted(settings: dict, key: str, value) -> None:
     for part in parts[:-1]:
         node = node.setdefault(part, {})
         if not isinstance(node, dict):
-            raise ValueError(f"setting {key!r} goes through a non-mapping setting")
+            raise UsageError(f"setting {key!r} goes through a non-mapping setting")
     node[parts[-1]] = value
 
 
@@ -79,7 +79,7 @@ def command_line_overrides(*, trials: int | None = None, episodes: int | None = 
     for item in sets or []:
         key, sep, value = item.partition("=")
         if not sep or not key:
-            raise ValueError(f"--set takes KEY=VALUE (a dotted setting and a YAML value), got {item!r}")
+            raise UsageError(f"--set takes KEY=VALUE (a dotted setting and a YAML value), got {item!r}")
         set_dotted(over, key, yaml.safe_load(value))
     return over
 
@@ -103,7 +103,7 @@ def tile_widths_from_bounds(stage: str, domain: str, options: dict, tile_coding:
     out = dict(tile_coding)
     tiles = out.pop("tiles_per_dimension")
     if "tile_widths" in out:
-        raise ValueError(f"{stage}.tile_coding: give tile_widths or tiles_per_dimension, not both")
+        raise UsageError(f"{stage}.tile_coding: give tile_widths or tiles_per_dimension, not both")
     env = make_domain(domain, 1, 0, **options)
     try:
         low, high, names = np.asarray(env.state_low), np.asarray(env.state_high), list(env.state_names)
@@ -111,11 +111,11 @@ def tile_widths_from_bounds(stage: str, domain: str, options: dict, tile_coding:
         getattr(env, "close", lambda: None)()
     unbounded = [n for n, lo, hi in zip(names, low, high, strict=True) if not (np.isfinite(lo) and np.isfinite(hi))]
     if unbounded:
-        raise ValueError(f"{stage}.tile_coding.tiles_per_dimension: {domain}'s state {unbounded} is unbounded; set "
+        raise UsageError(f"{stage}.tile_coding.tiles_per_dimension: {domain}'s state {unbounded} is unbounded; set "
                          f"{stage}.domain_options.state_low and state_high (or give tile_widths)")  # fmt: skip
     counts = np.broadcast_to(np.asarray(tiles, dtype=np.float64), low.shape)
     if (counts <= 0).any():
-        raise ValueError(f"{stage}.tile_coding.tiles_per_dimension must be > 0")
+        raise UsageError(f"{stage}.tile_coding.tiles_per_dimension must be > 0")
     out["tile_widths"] = [float(w) for w in (high - low) / counts]
     return out
 
@@ -185,7 +185,7 @@ class Experiment:
         ``target.schedule``."""
         presets = self.settings.get("schedules") or {}
         if name not in presets:
-            raise ValueError(f"unknown schedule preset {name!r}; known: {sorted(presets)}")
+            raise UsageError(f"unknown schedule preset {name!r}; known: {sorted(presets)}")
         return deep_merge(presets[name] or {}, overrides or {})
 
     def value_baselines(self) -> list[str]:
@@ -204,7 +204,7 @@ class Experiment:
         if "transfer" in algo:
             name = algo.pop("transfer")
             if transfers is None or name not in transfers:
-                raise ValueError(f"learner {label!r}: transfer {name!r} needs the source weights and mappings "
+                raise UsageError(f"learner {label!r}: transfer {name!r} needs the source weights and mappings "
                                  f"(known: {sorted(transfers or {})})")  # fmt: skip
             algo["transfer"] = transfers[name]
         if isinstance(algo.get("schedule"), dict) and "preset" in algo["schedule"]:
@@ -213,7 +213,7 @@ class Experiment:
         job = deep_merge(self._job_dict("target", 1), algo)
         if max_trials is not None:
             if int(max_trials) < 1:
-                raise ValueError(f"learner {label!r}: max_trials must be >= 1, got {max_trials!r}")
+                raise UsageError(f"learner {label!r}: max_trials must be >= 1, got {max_trials!r}")
             job["trials"] = min(int(job["trials"]), int(max_trials))
         heuristic = job.setdefault("heuristic", {"type": "none"})
         if heuristic.get("type") == "cases":

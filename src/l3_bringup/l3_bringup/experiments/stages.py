@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from l3_agent.core.runner import LearningCurves
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, value_baselines
 from l3_bringup.experiments.settings import Experiment
 
@@ -43,10 +44,10 @@ def run_experiment(exp: Experiment, run_dir, *, workers: int | None = None, prog
     ``resume``: run only those missing). Returns the outputs and the backend's name."""
     if ray is None:
         if resume:
-            raise ValueError("--resume continues a run on Ray (--ray ADDRESS): a run in one process keeps no shards")
+            raise UsageError("--resume continues a run on Ray (--ray ADDRESS): a run in one process keeps no shards")
         return run_inprocess(exp, workers=workers, progress=progress, watch=watch), "inprocess"
     if watch is not None:
-        raise ValueError("--live serves a run in this process; a run on Ray shows its progress bars")
+        raise UsageError("--live serves a run in this process; a run on Ray shows its progress bars")
     from l3_bringup.experiments.cluster import run_on_ray
 
     return run_on_ray(exp, ray, run_dir, progress=progress, resume=resume), "ray"

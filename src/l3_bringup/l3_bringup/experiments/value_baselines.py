@@ -26,6 +26,7 @@ from dataclasses import asdict
 import numpy as np
 
 from l3_agent.core.job import LearningJob
+from l3_bringup.experiments.errors import UsageError
 from l3_mapper.core.regression import (
     TransitionModel,
     candidate_projections,
@@ -46,7 +47,7 @@ def baseline_transfers(settings: dict, source_job: LearningJob, source_weights: 
     src = make_domain(settings["source"]["domain"], 1, seed, **(settings["source"].get("domain_options") or {}))
     tgt = make_domain(settings["target"]["domain"], 1, seed, **(settings["target"].get("domain_options") or {}))
     if not (callable(getattr(src, "transitions", None)) and callable(getattr(tgt, "transitions", None))):
-        raise ValueError("the value-transfer baselines need domains with a one-step model (compiled physics)")
+        raise UsageError("the value-transfer baselines need domains with a one-step model (compiled physics)")
     count = int(vt.get("transitions", 2000))
     model = TransitionModel.fit(sample_transitions(src, count, seed), len(src.action_names), int(vt.get("degree", 5)))
     target = sample_transitions(tgt, count, seed + 1)
@@ -60,7 +61,7 @@ def baseline_transfers(settings: dict, source_job: LearningJob, source_weights: 
     given = [tuple(int(v) for v in p) for p in vt["timrla_projections"]]
     unknown = [p for p in given if p not in candidates]
     if unknown:
-        raise ValueError(f"value_transfer.timrla_projections: {unknown} are not projections of the target state")
+        raise UsageError(f"value_transfer.timrla_projections: {unknown} are not projections of the target state")
     action_map = np.asarray(target_to_source, dtype=np.int64)
     timrla = timrla_weights(errors[[candidates.index(p) for p in given]], action_map)
     learned = master_mapping(errors, candidates)

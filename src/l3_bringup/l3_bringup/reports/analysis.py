@@ -15,6 +15,7 @@ from pathlib import Path
 
 import yaml
 
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.settings import Experiment, load_experiment
 from l3_bringup.recording.bags import episode_curves
 from l3_bringup.reports import plots
@@ -49,9 +50,9 @@ def analyze(paths: list[Path], out_dir: Path, *, baseline: str | None = None, co
         print(f"l3 analyze: warning: the bags hold no episodes of a target learner ({exp.labels}); analysing "
               f"what they hold: {labels}", file=sys.stderr)  # fmt: skip
     if not labels:
-        raise ValueError(f"the bags hold no episodes of a learner of {exp.name!r} ({exp.labels})")
+        raise UsageError(f"the bags hold no episodes of a learner of {exp.name!r} ({exp.labels})")
     if baseline is not None and baseline not in read.curves:
-        raise ValueError(f"--baseline {baseline!r}: the bags hold no episodes of it; recorded: {sorted(read.curves)}")
+        raise UsageError(f"--baseline {baseline!r}: the bags hold no episodes of it; recorded: {sorted(read.curves)}")
     if baseline is not None and baseline not in labels:
         labels.insert(0, baseline)  # (another recorded learner, e.g. the source stage's)
     chosen = baseline or exp.baseline

@@ -29,6 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.provenance import machine
 
 BLOCK = re.compile(r"(<!-- results: (?P<path>[^ ]+) -->\n)(?P<body>.*?)(<!-- /results -->)", re.S)
@@ -42,11 +43,11 @@ def export(run_dir: Path, out: Path, *, command: str | None = None, wall_s: floa
     doc = json.loads((run_dir / "metrics.json").read_text())
     run = doc.get("run", {})
     if run.get("git_dirty") and not allow_dirty:
-        raise ValueError(f"{run_dir} ran on uncommitted changes of {run.get('git_commit')}: its figures cannot be "
+        raise UsageError(f"{run_dir} ran on uncommitted changes of {run.get('git_commit')}: its figures cannot be "
                          "traced to a commit (allow_dirty to export it anyway)")  # fmt: skip
     command = command or run.get("command")
     if not command:
-        raise ValueError(f"{run_dir}/metrics.json records no command: give the command that made it")
+        raise UsageError(f"{run_dir}/metrics.json records no command: give the command that made it")
     out.mkdir(parents=True, exist_ok=True)
     record = {
         "command": command,

@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.outputs import RunOutputs
 from l3_bringup.experiments.settings import Experiment
 from l3_bringup.provenance import run_metadata, run_record
@@ -44,7 +45,7 @@ def performance(exp: Experiment, returns: dict[str, np.ndarray], steps: dict[str
     """
     curve = exp.settings.get("metrics", {}).get("curve", "return")
     if curve not in CURVES:
-        raise ValueError(f"unknown metrics.curve {curve!r}; expected one of {CURVES}")
+        raise UsageError(f"unknown metrics.curve {curve!r}; expected one of {CURVES}")
     if curve == "return":
         return returns
     return {k: (v + steps[k]) / 2.0 for k, v in returns.items()}
@@ -76,7 +77,7 @@ def start_run_dir(exp: Experiment, name: str, root: Path = RUNS_DIR, resume: Pat
     now = yaml.safe_load(yaml.safe_dump(exp.settings, allow_unicode=True))
     if before != now:
         keys = ", ".join(_differences(before, now)[:5])
-        raise ValueError(f"{resume} was started with other settings (they differ at {keys}): resume it with the "
+        raise UsageError(f"{resume} was started with other settings (they differ at {keys}): resume it with the "
                          "same command and options")  # fmt: skip
     return resume
 
