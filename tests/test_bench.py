@@ -4,6 +4,8 @@ the suite, so that a benchmark that cannot run fails a test. The figures it prin
 from __future__ import annotations
 
 import json
+import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -11,11 +13,23 @@ from pathlib import Path
 BENCH = Path(__file__).resolve().parents[1] / "bench" / "bench.py"
 
 
+def _run_in_own_group(argv: list[str], timeout: float) -> subprocess.CompletedProcess:
+    """``subprocess.run`` in a process group of its own, the whole group killed on timeout: the
+    bench starts ``bench/ray_shards.py`` and its Ray cluster, which would outlive a killed bench."""
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        out, err = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        raise AssertionError(f"the bench ran over {timeout:.0f} s; its last output: {err[-2000:]}") from None
+    return subprocess.CompletedProcess(argv, proc.returncode, out, err)
+
+
 def test_the_benchmark_runs_every_figure_to_the_end(tmp_path, domain_id):
     out = tmp_path / "latest.json"
     committed = {f: (BENCH.parent / f).read_bytes() for f in ("latest.json", "latest.md", "ray_shards.json")}
-    run = subprocess.run([sys.executable, str(BENCH), "--smoke", "--out", str(out)], capture_output=True,
-                         text=True, timeout=900)  # fmt: skip
+    run = _run_in_own_group([sys.executable, str(BENCH), "--smoke", "--out", str(out)], timeout=900)
     assert run.returncode == 0, run.stderr[-3000:]
     doc = json.loads(out.read_text())
     for key in ("one_core", "table2", "acrobot", "gym_cartpole", "live_view", "humanoid", "graph", "ratios"):

@@ -37,11 +37,14 @@ def test_trust_runs_every_schedule_with_every_case_base(tmp_path, monkeypatch, c
     metrics = json.loads((run_dir / "metrics.json").read_text())
     labels = metrics["run"]["algorithms"]
     expected = {f"L3-SARSA(λ)[{s},{c}]" for s in reproduce.TRUST_SCHEDULES for c in reproduce.TRUST_CASE_BASES}
-    assert set(labels) == {"SARSA(λ)", "L3-SARSA(λ)", "TiMRLA", "MASTER"} | expected
+    seeded = {f"L3-SARSA(λ)[values,{c}]" for c in reproduce.TRUST_CASE_BASES}  # the case-seeded values
+    assert set(labels) == {"SARSA(λ)", "L3-SARSA(λ)", "TiMRLA", "MASTER"} | expected | seeded
     master = metrics["value_transfer"]["master"]
     assert master["action_maps"]["[0, 1]"]["west"] == "left"  # the x pair's learned mapping
     assert set(metrics["TiMRLA"]) >= {"jumpstart", "transfer_ratio", "asymptote_vs_baseline"}
-    for label in (x for x in labels if x.startswith("L3")):
+    for label in seeded:  # no heuristic in the choice: nothing to credit a case with
+        assert "cases" not in metrics[label] and metrics[label]["asymptote_vs_baseline"]["p"] >= 0.0
+    for label in (x for x in labels if x.startswith("L3") and x not in seeded):
         cases = metrics[label]["cases"]
         assert len(cases["uses"]) == 50 and sum(cases["uses"]) > 0  # TINY's 50 cases, some followed
         assert metrics[label]["asymptote_vs_baseline"]["p"] >= 0.0
@@ -49,7 +52,7 @@ def test_trust_runs_every_schedule_with_every_case_base(tmp_path, monkeypatch, c
     from l3_bringup.recording.bags import episode_curves
 
     bagged = episode_curves([run_dir / "bag"]).curves  # the bag holds the case statistics too
-    for label in (x for x in labels if x.startswith("L3")):
+    for label in (x for x in labels if x.startswith("L3") and x not in seeded):
         assert bagged[label].cases.to_dict() == metrics[label]["cases"], label
     assert bagged["MASTER"].cases is None
     assert "worse at 99 %" in out and (run_dir / "plots" / "cases.png").is_file()
