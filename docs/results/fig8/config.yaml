@@ -36,7 +36,7 @@ casebase:
   threshold: 0.5
 mapping:
   learning_rate: 0.9
-  bias: -0.5
+  bias: -0.01
   iterations: 20000
   activation: code
   parallel: 50
@@ -51,8 +51,9 @@ target:
     legs: merged
     after_goal: restart
     after_fall: restart
-    start_outside_goal: true
+    start_outside_goal: false
   episodes: 400
+  restart_return: episode
   learner:
     algorithm: q_learning
     alpha: 0.25
