@@ -35,6 +35,7 @@ import traceback
 from pathlib import Path
 
 from l3_bringup.experiments.errors import ClusterRunError, SettingsError, UsageError
+from l3_bringup.experiments.schema import BACKENDS
 from l3_bringup.experiments.settings import Experiment, checked_experiment, command_line_overrides, load_experiment
 
 DEFAULT_CONFIG = {"demo": "demo", "run": "mountain_car", "stage": "demo"}
@@ -268,7 +269,7 @@ def parser() -> argparse.ArgumentParser:
     sized(q, None)
     on_ray(q, "--ray: finish the run in this run folder, running only its missing shards")
     q.add_argument("config_file", nargs="?", help="experiment YAML (overrides --config)")
-    q.add_argument("--backend", choices=("inprocess", "graph"), default="inprocess")
+    q.add_argument("--backend", choices=BACKENDS, default="inprocess")
     q.add_argument("--attach", metavar="NS", help="graph backend: the node graph running under /NS (ros2 launch)")
     q.add_argument("--live", action="store_true", help="in-process: serve a live Foxglove view (curves, scene)")
     q.add_argument("--live-port", type=int, default=0, help="the live view's port (default: a free one, printed)")

@@ -178,9 +178,8 @@ class CaseHeuristic:
                 total += np.where(np.asarray(near.found, dtype=bool), np.asarray(near.expected_return), 0.0)
         else:
             total = np.asarray(found.expected_return, dtype=np.float64)
-        returns = np.where(masks.any(axis=1), total, 0.0)
         out = np.zeros((len(states), self.num_actions))
-        _case_values(masks, returns, float(scale), float(margin), out)
+        _case_values(masks, total, float(scale), float(margin), out)  # (rows favouring nothing: 0, R unread)
         return out
 
 

@@ -38,6 +38,7 @@ from l3_bringup.experiments.errors import ClusterRunError, UsageError
 from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, value_baselines
 from l3_bringup.experiments.shards import Shard, ShardResult, ShardStore, join, run_shard, split_trials
 from l3_bringup.progress import EpisodeProgress
+from l3_bringup.provenance import source_at_start
 
 PROGRESS_TICKS = 100  # progress reports per shard (at fixed episode counts)
 
@@ -246,8 +247,6 @@ PLAN_FILE = "plan.json"
 def write_plan(root: Path, shards_per_job: int) -> None:
     """The run's shard plan, beside its shards from the start: the split of every job's trials
     and the checkout the run started from (``provenance.source_at_start``)."""
-    from l3_bringup.provenance import source_at_start
-
     commit, dirty = source_at_start()
     root.mkdir(parents=True, exist_ok=True)
     plan = {"shards_per_job": int(shards_per_job), "git_commit": commit, "git_dirty": dirty}
@@ -259,8 +258,6 @@ def resumed_plan(root: Path, cluster: RayCluster) -> dict | None:
     splits as the cluster says). ``ClusterRunError`` in one line when ``--shards`` or the
     checkout differ from the plan's: shards of another split or another commit are not the
     same run."""
-    from l3_bringup.provenance import source_at_start
-
     path = root / PLAN_FILE
     if not path.is_file():
         return None

@@ -30,7 +30,15 @@ from l3_agent.core.runner import EpisodeBatch, LearningCurves
 from l3_agent.core.schedule import ScheduleState, credit_step, end_episode, first_choice, heuristic_on, note_case
 from l3_agent.core.td import HEURISTIC_KINDS, TDAgent, observe_trial, start_trial, trial_rows, update_trial
 from l3_casebase.core import CaseBase
-from l3_casebase.core.index import METRICS, NO_GRID, STACK_SIZE, best_case, build_tree, nearest, threshold_cost
+from l3_casebase.core.index import (
+    METRICS,
+    NO_GRID,
+    STACK_SIZE,
+    best_case,
+    best_case_and_sum,
+    build_tree,
+    threshold_cost,
+)
 from l3_casebase.core.retrieval import check_query, retrieve
 from l3_sim.core.domain import DomainKernel
 from l3_sim.core.physics import COMPILED_PHYSICS, physics_step
@@ -152,6 +160,12 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
 def _case_mask(state, hk, mask_row, point, stack):
     """Eq. 12 at ``state`` from the retrieved case; returns the case behind the mask (-1: none)."""
     case, _, projection = best_case(hk.tree, hk.grid, state, hk.projections, hk.metric, hk.bound, point, stack)
+    return _mask_of_case(case, projection, hk, mask_row)
+
+
+@njit(cache=True, inline="always")
+def _mask_of_case(case, projection, hk, mask_row):
+    """Eq. 12 from case ``case`` (-1: none) matched on ``projection``; the case behind the mask."""
     action = hk.case_actions[case] if case >= 0 else -1
     case_mask_row(case >= 0, action, projection, hk.target_to_source, hk.action_projection, mask_row)
     for a in range(mask_row.shape[0]):
@@ -166,18 +180,11 @@ def _mask_for(i, state, hk, sched, srule, mask_row, prior_row, point, stack):
     row of the mask, and the case behind them into its schedule (``note_case``); with advice,
     the case-seeded values Phi(state, .) into its prior row. ``point`` and ``stack`` are its
     retrieval scratch rows."""
-    if hk.advice:
-        case = _case_mask(state, hk, mask_row, point, stack)
-        value = 0.0
-        if case >= 0 and hk.value_sum:
-            for k in range(hk.projections.shape[0]):
-                for j in range(hk.projections.shape[1]):
-                    point[j] = state[hk.projections[k, j]]
-                near, _ = nearest(hk.tree, hk.grid, point, hk.metric, hk.bound, stack)
-                if near >= 0:
-                    value += hk.case_returns[near]
-        elif case >= 0:
-            value = hk.case_returns[case]
+    if hk.advice:  # one query per projection gives Eq. 11's case and the projections' sum
+        case, _, projection, total = best_case_and_sum(hk.tree, hk.grid, state, hk.projections, hk.metric, hk.bound,
+                                                       point, stack, hk.case_returns)  # fmt: skip
+        case = _mask_of_case(case, projection, hk, mask_row)
+        value = 0.0 if case < 0 else (total if hk.value_sum else hk.case_returns[case])
         case_value_row(mask_row, value, hk.value_scale, hk.value_margin, prior_row)
     case = -1
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
@@ -237,7 +244,8 @@ def _run_trial(i, kind, params, push, max_steps, starts, stop, ep, hk, sched, sr
         if hk.type != NO_HEURISTIC or hk.advice:  # (without either the mask stays all False)
             if terminated:
                 mask_row.fill(False)
-                rows.prior.fill(0.0)
+                if hk.advice:  # (a given prior at the end is never read: 0, as the lockstep runner's)
+                    rows.prior.fill(0.0)
                 note_case(i, -1, sched, srule)
             else:
                 _mask_for(i, state, hk, sched, srule, mask_row, rows.prior, point, stack)

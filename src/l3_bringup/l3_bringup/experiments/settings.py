@@ -258,7 +258,8 @@ class Experiment:
 def checked_experiment(settings: dict) -> Experiment:
     """The ``Experiment`` of ``settings`` once they pass the schema (``schema.SCHEMA``) and every
     job builds; else ``SettingsError`` with one line per problem, before anything runs."""
-    lines = settings_problems(settings) or Experiment(settings).job_problems()
+    exp = Experiment(settings)
+    lines = settings_problems(settings) or exp.job_problems()
     if lines:
         raise SettingsError(lines)
-    return Experiment(settings)
+    return exp

@@ -331,19 +331,35 @@ def nearest(tree, grid, p, metric, bound, stack):
 
 
 @njit(cache=True, inline="always")
+def best_case_and_sum(tree, grid, problem, projections, metric, bound, point, stack, values):
+    """``best_case``, and the sum of ``values[c]`` over each projection's nearest case ``c`` (a
+    projection no case is near adds 0; ``values`` empty: the sum is 0) from the same queries."""
+    best, best_cost, best_p, total = -1, np.inf, -1, 0.0
+    for k in range(projections.shape[0]):
+        for j in range(projections.shape[1]):
+            point[j] = problem[projections[k, j]]
+        case, cost = nearest(tree, grid, point, metric, bound, stack)
+        if case < 0:
+            continue
+        if values.shape[0]:
+            total += values[case]
+        if cost < best_cost:
+            best, best_cost, best_p = case, cost, k
+    return best, best_cost, best_p, total
+
+
+_NO_VALUES = np.zeros(0)
+
+
+@njit(cache=True, inline="always")
 def best_case(tree, grid, problem, projections, metric, bound, point, stack):
     """Eq. 11: the best case over the projections of one problem (earliest projection on ties).
 
     Returns (case index or -1, cost, projection index or -1). ``point`` (d,) and ``stack``
     (``STACK_SIZE``,) are scratch space.
     """
-    best, best_cost, best_p = -1, np.inf, -1
-    for k in range(projections.shape[0]):
-        for j in range(projections.shape[1]):
-            point[j] = problem[projections[k, j]]
-        case, cost = nearest(tree, grid, point, metric, bound, stack)
-        if case >= 0 and cost < best_cost:
-            best, best_cost, best_p = case, cost, k
+    best, best_cost, best_p, _ = best_case_and_sum(tree, grid, problem, projections, metric, bound, point, stack,
+                                                   _NO_VALUES)  # fmt: skip
     return best, best_cost, best_p
 
 
