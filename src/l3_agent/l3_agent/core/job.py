@@ -30,6 +30,12 @@ CASE_USES = ("choice", "values")
 VALUE_PROJECTIONS = ("sum", "matched")
 
 
+def closest_name(name: str, known) -> str | None:
+    """The known name a misspelt ``name`` most likely meant (None: none is close)."""
+    close = difflib.get_close_matches(str(name), sorted(known), n=1, cutoff=0.6)
+    return close[0] if close else None
+
+
 def _build(cls, data: dict | None, where: str, rename: dict[str, str] | None = None):
     data = dict(data or {})
     for old, new in (rename or {}).items():
@@ -40,8 +46,8 @@ def _build(cls, data: dict | None, where: str, rename: dict[str, str] | None = N
     if unknown:
         hints = []
         for key in unknown:
-            close = difflib.get_close_matches(key, sorted(known), n=1, cutoff=0.6)
-            hints.append(f"{key!r} (did you mean {close[0]!r}?)" if close else repr(key))
+            close = closest_name(key, known)
+            hints.append(f"{key!r} (did you mean {close!r}?)" if close else repr(key))
         raise ValueError(f"{where}: unknown key(s) {', '.join(hints)}; known: {sorted(known)}")
     for key in ("tile_widths", "input_order", "scope"):
         if isinstance(data.get(key), list):

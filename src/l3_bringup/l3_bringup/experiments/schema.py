@@ -14,11 +14,9 @@ and the learner labels under ``algorithms``.
 
 from __future__ import annotations
 
-import difflib
-
 import jsonschema
 
-from l3_agent.core.job import RESTART_RETURNS
+from l3_agent.core.job import RESTART_RETURNS, closest_name
 from l3_casebase.core.construction import BEST_Q_VARIANTS, CONSTRUCTIONS
 from l3_casebase.core.index import METRICS
 from l3_mapper.core.hebbian import ACTIVATIONS, AFTER_RESET
@@ -165,8 +163,8 @@ def _unknown_key_lines(error: jsonschema.ValidationError) -> list[str]:
     extra = sorted(set(error.instance) - set(known))
     lines = []
     for key in extra:
-        close = difflib.get_close_matches(key, known, n=1, cutoff=0.6)
-        hint = f"did you mean {_path([*error.absolute_path, close[0]])!r}?" if close else f"known: {known}"
+        close = closest_name(key, known)
+        hint = f"did you mean {_path([*error.absolute_path, close])!r}?" if close else f"known: {known}"
         lines.append(f"{_path([*error.absolute_path, key])}: unknown setting ({hint})")
     return lines
 

@@ -8,14 +8,13 @@ resolved settings; the run folder stores them as ``config.yaml``.
 from __future__ import annotations
 
 import copy
-import difflib
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from l3_agent.core.job import LearningJob
+from l3_agent.core.job import LearningJob, closest_name
 from l3_casebase.core import required_samples
 
 from .errors import SettingsError, UsageError
@@ -249,8 +248,8 @@ class Experiment:
                     lines.append(f"algorithms.{label}: {exc}")
         baseline = self.settings.get("baseline")
         if baseline is not None and baseline not in self.labels:
-            close = difflib.get_close_matches(str(baseline), self.labels, n=1)
-            hint = f"did you mean {close[0]!r}?" if close else f"learners: {self.labels}"
+            close = closest_name(baseline, self.labels)
+            hint = f"did you mean {close!r}?" if close else f"learners: {self.labels}"
             lines.append(f"baseline: {baseline!r} is not a learner of algorithms ({hint})")
         return lines
 
