@@ -166,3 +166,39 @@ def test_engine_stops_when_asked_and_needs_a_case_base_for_cases():
     assert (out.curves.steps[:, :25] > 0).all() and (out.curves.steps[:, 25:] == 0).all()
     with pytest.raises(ValueError, match="case retriever and an action mapping"):
         execute_batch(job(heuristic=CASES), make_domain("mountain_car_3d", 4, 3), mapping=MAPPING)
+
+
+@pytest.mark.parametrize("use", ["choice", "values"])
+def test_a_case_base_per_trial_is_each_trials_own(use):
+    """``heuristic.per_trial``: trial t queries the t-th case base. Expected from the one-base
+    path alone: trial t run by itself (a one-trial job at ``first_trial`` t, the shards' rule
+    for the same streams) on case base t gives row t, in the engine and the lockstep runner."""
+    import dataclasses
+
+    spec = {**CASES, "case_base": "cb", "use": use}
+    j = job(heuristic={**spec, "per_trial": True})
+    bases = [dataclasses.replace(case_base(seed=t), name=f"cb-trial{t}") for t in range(j.trials)]
+    for cb in bases:
+        cb.scopes = np.broadcast_to([0.3, 0.03], cb.problems.shape).copy()
+
+    def retriever_of(cb):
+        def retriever(states, projections=j.heuristic.projections):
+            return retrieve(cb, states, similarity="manhattan", threshold=0.1, projections=projections)
+
+        return retriever
+
+    def env_of(jb):
+        return make_domain(jb.domain, jb.trials, jb.seed, first_trial=jb.first_trial, **jb.domain_options)
+
+    batch = execute_batch(j, env_of(j), case_base=bases, mapping=MAPPING, threads=2)
+    runner = execute(j, env_of(j), retriever=[retriever_of(cb) for cb in bases], mapping=MAPPING)
+    np.testing.assert_array_equal(batch.curves.returns, runner.curves.returns)
+    np.testing.assert_array_equal(batch.agent.theta, runner.agent.theta)
+    for t, cb in enumerate(bases):
+        alone = job(heuristic=spec, trials=1, first_trial=t)
+        one = execute_batch(alone, env_of(alone), case_base=cb, mapping=MAPPING)
+        np.testing.assert_array_equal(batch.curves.returns[t], one.curves.returns[0], err_msg=f"trial {t}")
+        np.testing.assert_array_equal(batch.agent.theta[t], one.agent.theta[0], err_msg=f"trial {t}")
+    shared = execute_batch(job(heuristic=spec), env_of(j), case_base=bases[0], mapping=MAPPING)
+    assert not np.array_equal(shared.agent.theta[1:], batch.agent.theta[1:])  # the trials' own bases acted
+    assert np.array_equal(shared.agent.theta[0], batch.agent.theta[0])

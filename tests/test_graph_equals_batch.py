@@ -90,7 +90,7 @@ def test_graph_equals_batch(l3_graph, ros_context):
         name = exp.case_base_name("argmax")
         assert graph_source["case_bases"] == [name]
         graph_cb = client.case_base(name)
-        batch_cb = batch_source.case_bases["argmax"]
+        batch_cb = batch_source.case_bases[name]
         np.testing.assert_array_equal(graph_cb.problems, batch_cb.problems)
         np.testing.assert_array_equal(graph_cb.actions, batch_cb.actions)
 
@@ -122,6 +122,24 @@ def test_graph_equals_batch(l3_graph, ros_context):
         plain = inprocess.run_target(dataclasses.replace(values_job, heuristic=HeuristicSpec()), None, None,
                                      progress=False)  # fmt: skip
         assert not np.array_equal(curves["L3 [values]"].returns, plain.returns)  # the values steered
+
+        # a case base per trial: each trial's query goes to its own (here the source's cases with
+        # the actions turned by the trial's index, so that no two trials' bases agree)
+        from l3_agent.core.job import trial_case_base
+
+        own = []
+        for t in range(exp.settings["trials"]):
+            cb = dataclasses.replace(batch_cb, name=trial_case_base(name, t), actions=(batch_cb.actions + t) % 3)
+            client.insert_case_base(cb)
+            own.append(cb)
+        per_trial = dataclasses.replace(exp.target_job("L3-SARSA(λ)"),
+                                        heuristic=dataclasses.replace(values_job.heuristic, use="choice",
+                                                                      per_trial=True))  # fmt: skip
+        through = curves_of(client.run_job(exp.name, "target", per_trial))
+        batch = inprocess.run_target(per_trial, own, batch_map.target_to_source, progress=False)
+        np.testing.assert_array_equal(through.returns, batch.returns)
+        np.testing.assert_array_equal(through.heuristic_fraction, batch.heuristic_fraction)
+        assert not np.array_equal(batch.heuristic_fraction, curves["L3-SARSA(λ)"].heuristic_fraction)
     finally:
         client.destroy()
 
@@ -158,7 +176,7 @@ def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
         graph_source = curves_of(client.run_job(exp.name, "source", source_job))
         batch_source = inprocess.run_source(source_job, "acrobot", progress=False)
         np.testing.assert_array_equal(graph_source.returns, batch_source.curves.returns)
-        batch_cb = batch_source.case_bases["non_worst"]
+        batch_cb = batch_source.case_bases[exp.case_base_name("non_worst")]
         graph_cb = client.case_base(exp.case_base_name("non_worst"))
         np.testing.assert_array_equal(graph_cb.actions, batch_cb.actions)
 

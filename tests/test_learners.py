@@ -396,7 +396,7 @@ def test_case_seeded_values_by_hand():
     agent = TDAgent(spec, TDSettings(algorithm="q_learning", alpha=0.5, gamma=0.9), 1, seed=0,
                     value_prior=given_prior(spec))  # fmt: skip
     env = TwoStepCorridor()
-    run_learning(env, agent, 2, advice=lambda states: np.array([phi[float(s[0])] for s in states]))
+    run_learning(env, agent, 2, advice=lambda states, rows: np.array([phi[float(s[0])] for s in states]))
     assert env.actions == [0, 0, 0, 0]
     theta = agent.q_values(np.array([[0.5], [1.5]]), 0)  # the weights' part (the prior is the caller's)
     np.testing.assert_allclose(theta, [[4.275, 0.0], [3.0, 0.0]], rtol=0, atol=1e-12)
@@ -404,9 +404,9 @@ def test_case_seeded_values_by_hand():
         run_learning(TwoStepCorridor(), agent, 1)  # a given prior needs its advice
     plain = TDAgent(spec, TDSettings(algorithm="q_learning"), 1, seed=0)
     with pytest.raises(ValueError, match="given prior"):
-        run_learning(TwoStepCorridor(), plain, 1, advice=lambda states: np.zeros((len(states), 2)))
+        run_learning(TwoStepCorridor(), plain, 1, advice=lambda states, rows: np.zeros((len(states), 2)))
     with pytest.raises(ValueError, match="NaN"):
-        run_learning(TwoStepCorridor(), agent, 1, advice=lambda states: np.full((len(states), 2), np.nan))
+        run_learning(TwoStepCorridor(), agent, 1, advice=lambda states, rows: np.full((len(states), 2), np.nan))
 
 
 def test_policy_reuse_follows_a_case_with_probability_psi_decaying_per_episode():

@@ -131,6 +131,27 @@ def test_a_cases_target_job_in_shards_joins_into_the_whole_run_with_its_case_sta
         np.testing.assert_array_equal(getattr(joined.cases, key), getattr(whole.cases, key), err_msg=key)
 
 
+def test_a_per_trial_cases_job_in_shards_takes_each_trials_own_case_base(mountain_car_source):
+    """The shards of a job on per-trial case bases (as Ray runs it: the whole list sent, each
+    shard taking its trials') join into the whole run; with the bases in another order the
+    shards' trials learn otherwise (each really took its own)."""
+    import dataclasses
+
+    from l3_bringup.experiments.inprocess import run_job
+
+    exp, source, mapping = mountain_car_source
+    job = exp.target_job("L3-SARSA(λ)")
+    job = dataclasses.replace(job, heuristic=dataclasses.replace(job.heuristic, per_trial=True))
+    shared = {cb.name: cb for cb in source.case_bases.values()}[job.heuristic.case_base]
+    own = [dataclasses.replace(shared, actions=(shared.actions + t) % 3) for t in range(job.trials)]
+    whole = run_job(job, own, mapping.target_to_source, workers=1)
+    parts = [run_shard(job, shard, own, mapping.target_to_source) for shard in split_trials(job.trials, 2)]
+    for key in ("returns", "heuristic_fraction"):
+        np.testing.assert_array_equal(getattr(join(job, parts).curves, key), getattr(whole.curves, key), err_msg=key)
+    turned = run_job(job, own[::-1], mapping.target_to_source, workers=1)
+    assert not np.array_equal(turned.agent.theta, whole.agent.theta)
+
+
 def test_humanoid_shards_are_worlds_of_their_robots_and_join_into_the_whole_run():
     from l3_bringup.experiments.inprocess import run_job
     from l3_bringup.experiments.settings import Experiment, load_experiment

@@ -4,7 +4,8 @@ A ``run_job`` goal carries one learning job (YAML: ``experiment``, ``stage`` sou
 ``job``: the LearningJob settings). The goal runs on a thread of the node's multi-threaded
 executor with its own client node: every lockstep tick is one ``step`` call to the stage's
 simulator (N trials at once; the learners' weight updates run while it is out) and, for
-CB-HARL, one batched ``query`` to the case base. A source job ends by sampling the learned Q
+CB-HARL, one batched ``query`` to the case base (with ``heuristic.per_trial``, one per trial,
+each to the trial's own case base). A source job ends by sampling the learned Q
 and calling the case base's ``build`` for each requested construction. The job holds the
 simulator's lease (owner: the job's client node) and releases it at the end.
 
@@ -33,7 +34,8 @@ Topics (published):
     case_usage (l3_msgs/msg/CaseUsage): at the end of every CB-HARL job, how it used each case
         (uses, episodes, return after use, credit, weight); also sent to the case base's
         ``record_usage``. Reliable, transient-local, depth 10: the recorder gets it even if
-        it joins late.
+        it joins late. A job on per-trial case bases (``heuristic.per_trial``) publishes none
+        (its result's ``case_usage`` says why; its curves hold the statistics).
 
 Peers are named relative to the graph namespace, the parent of this node's namespace (node
 ``/l3/agent`` finds ``/l3/source``); absolute names work too.
@@ -57,6 +59,7 @@ Parameters (at the next job; progress_period_s and controller_timeout_s at once)
 
 from __future__ import annotations
 
+import functools
 import json
 import threading
 import time
@@ -68,7 +71,7 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from l3_agent.conversions import build_request, curve_message, parse_start, stats_message
-from l3_agent.core.job import LearningJob, execute
+from l3_agent.core.job import LearningJob, case_base_names, execute
 from l3_agent.core.live_curve import LiveCurve
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.case_usage import usage_message
@@ -266,8 +269,11 @@ class AgentNode(Node):
             retriever = mapping = None
             outages: list[dict] = []
             if job.heuristic.type == "cases":
-                retriever = self._resilient_cases(caller, job, env, outages)
-                mapping = retriever.mapping
+                cases = self._resilient_cases(caller, job, env, outages)
+                mapping = cases.mapping
+                retriever = cases
+                if job.heuristic.per_trial:  # each trial queries its own case base
+                    retriever = [functools.partial(cases, case_base=name) for name in case_base_names(job)]
             started = time.perf_counter()
             result = execute(
                 job,
@@ -284,7 +290,13 @@ class AgentNode(Node):
                     request = build_request(build, env, states, values, job.domain)
                     built.append(caller.call(BuildCaseBase, self._peer("casebase", "build"), request).info.name)
             usage = None
-            if result.curves.cases is not None:
+            if result.curves.cases is not None and job.heuristic.per_trial:  # (no one case base holds them)
+                usage = {
+                    "case_base": job.heuristic.case_base,
+                    "recorded": False,
+                    "reason": "per-trial case bases: the statistics are per case index over every trial's base",
+                }
+            elif result.curves.cases is not None:
                 usage = self._record_usage(caller, usage_message(result.curves.cases, self._experiment, self._label,
                                                                  job.heuristic.case_base))  # fmt: skip
             return {

@@ -18,7 +18,7 @@ source:                         # Stage 1: Q-learning on the Acrobot (Sec. 5.2: 
   learner: {algorithm: q_learning, alpha: 0.2, gamma: 1.0, epsilon: 0.0}
   tile_coding: {num_tilings: 1, memory_size: 65536, num_actions: 3,
                 tile_widths: [1.0471975511965976, 1.0471975511965976, 4.1887902047863905, 9.42477796076938]}
-  case_trial: -1
+  case_trial: -1                # one case base, the last source trial's (as Experiment 1) | per_trial: one per target trial
 
 casebase:
   num_cases: 500

@@ -19,7 +19,7 @@ source:                         # Stage 1: learn 2D mountain car with SARSA(lamb
   episodes: 200
   learner: {algorithm: sarsa_lambda, alpha: 0.5, lambda: 0.9, gamma: 1.0, epsilon: 0.0}
   tile_coding: {num_tilings: 10, memory_size: 10000, tile_widths: [0.2125, 0.0175], num_actions: 3}
-  case_trial: -1                # cases from the last trial's weights (the authors' loop)
+  case_trial: -1                # cases from the last trial's weights (the authors' loop) | per_trial: one base per target trial
 
 casebase:                       # Stage 1 output: how cases are built and retrieved
   num_cases: 500

@@ -148,13 +148,18 @@ class CaseRetriever:
         self.projections = None if projections is None else np.asarray(projections, dtype=np.int64)
 
     def __call__(
-        self, states: np.ndarray, timeout_s: float | None = None, projections: np.ndarray | None = None
+        self,
+        states: np.ndarray,
+        timeout_s: float | None = None,
+        projections: np.ndarray | None = None,
+        case_base: str | None = None,
     ) -> RemoteRetrieval:
         """The most similar case per state; ``timeout_s`` (default: the caller's) bounds the wait;
-        ``projections`` (P, width) replaces the retriever's own Eq. 11 read-outs for this query."""
+        ``projections`` (P, width) replaces the retriever's own Eq. 11 read-outs for this query,
+        ``case_base`` its case base (a trial's own, ``heuristic.per_trial``)."""
         states = np.asarray(states, dtype=np.float64)
         request = QueryCases.Request(
-            name=self.case_base,
+            name=self.case_base if case_base is None else case_base,
             dimension=states.shape[1],
             problems=flat(states),
             similarity=self.similarity,
@@ -245,8 +250,11 @@ class ResilientCases:
         self.mapping_known = True
         self._back("mapper")
 
-    def __call__(self, states: np.ndarray, projections: np.ndarray | None = None) -> RemoteRetrieval:
-        """The retriever's answer (``projections``: its override), or "no case" while a peer is gone."""
+    def __call__(
+        self, states: np.ndarray, projections: np.ndarray | None = None, case_base: str | None = None
+    ) -> RemoteRetrieval:
+        """The retriever's answer (``projections``, ``case_base``: its overrides), or "no case"
+        while a peer is gone."""
         if not self.mapping_known:
             if self._due("mapper"):
                 self._try_mapping()
@@ -260,7 +268,7 @@ class ResilientCases:
                 self._down["casebase"] = self._clock() + self.retry_s
                 return no_cases(len(states))
         try:
-            found = self.retriever(states, self.timeout_s if self._answered else None, projections)
+            found = self.retriever(states, self.timeout_s if self._answered else None, projections, case_base)
         except PeerUnavailable as exc:
             self._failed("casebase", exc)
             return no_cases(len(states))

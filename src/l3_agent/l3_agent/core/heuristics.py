@@ -43,12 +43,25 @@ class Retrieval(Protocol):
 Retriever = Callable[..., Retrieval]
 
 
+@dataclass(frozen=True)
+class RowRetrieval:
+    """The answers of per-trial retrievers to one batch, stacked in the batch's row order."""
+
+    found: np.ndarray
+    case_index: np.ndarray
+    action: np.ndarray
+    expected_return: np.ndarray
+    score: np.ndarray
+    projection_index: np.ndarray
+
+
 class HeuristicSource(Protocol):
     kind: str
     num_actions: int
 
-    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(favoured-action mask (n, A), case behind it (n,), -1 for none or a rule)."""
+    def select(self, states: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """(favoured-action mask (n, A), case behind it (n,), -1 for none or a rule) at
+        ``states``, the states of the job's trials ``rows`` (None: trials 0..n-1)."""
         ...
 
 
@@ -124,9 +137,11 @@ def _rule_masks(states, state_index, sign, bound, action, out):
 
 @dataclass
 class CaseHeuristic:
-    """Eq. 12 from retrieved cases; ``retriever`` is in-process or a casebase service client."""
+    """Eq. 12 from retrieved cases; ``retriever`` is in-process or a casebase service client,
+    one for every trial or a sequence of one per trial (each trial's own case base, in the job's
+    row order: ``LearningJob.heuristic.per_trial``)."""
 
-    retriever: Retriever
+    retriever: Retriever | Sequence[Retriever]
     target_to_source: np.ndarray  # (A_target,) source action index per target action
     action_projection: np.ndarray | None = None  # (A_target,) projection an action acts on, -1 none
     kind: str = "advantage"
@@ -148,8 +163,22 @@ class CaseHeuristic:
     def num_actions(self) -> int:
         return len(self.target_to_source)
 
-    def _masks(self, states: np.ndarray) -> tuple[np.ndarray, Retrieval]:
-        found = self.retriever(states)
+    def _retrieve(self, states: np.ndarray, rows: np.ndarray | None, *projections) -> Retrieval:
+        """The retriever's answer at ``states`` (trials ``rows``; None: 0..n-1), through its own
+        projections or the ``projections`` given; per trial, each row asks its trial's own."""
+        if callable(self.retriever):
+            return self.retriever(states, *projections)
+        rows = np.arange(len(states)) if rows is None else np.asarray(rows, dtype=np.int64)
+        if len(rows) != len(states):
+            raise ValueError(f"{len(states)} states for {len(rows)} trial rows")
+        parts = [self.retriever[t](states[k : k + 1], *projections) for k, t in enumerate(rows)]
+        if not parts:
+            return RowRetrieval(*(np.zeros(0, dtype=t) for t in (bool, np.int64, np.int64, float, float, np.int64)))
+        return RowRetrieval(*(np.concatenate([np.asarray(getattr(p, name)) for p in parts])
+                              for name in RowRetrieval.__dataclass_fields__))  # fmt: skip
+
+    def _masks(self, states: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, Retrieval]:
+        found = self._retrieve(states, rows)
         out = np.zeros((len(states), self.num_actions), dtype=np.bool_)
         _case_masks(
             np.asarray(found.found, dtype=np.bool_),
@@ -161,20 +190,22 @@ class CaseHeuristic:
         )
         return out, found
 
-    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        out, found = self._masks(states)
+    def select(self, states: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        out, found = self._masks(states, rows)
         cases = np.where(out.any(axis=1), np.asarray(found.case_index, dtype=np.int64), -1)
         return out, cases
 
-    def values(self, states: np.ndarray, scale: float, margin: float, summed: bool = True) -> np.ndarray:
-        """Case-seeded values Phi(s, .) at ``states`` (``case_value_row``): shape (n, A). ``R_c``
-        is the sum over the projections of each one's nearest case's return (``summed``; 0 for
-        a projection no case is near) or the return of the case Eq. 11 matched."""
-        masks, found = self._masks(states)
+    def values(self, states: np.ndarray, scale: float, margin: float, summed: bool = True,
+               rows: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
+        """Case-seeded values Phi(s, .) at ``states`` of the trials ``rows`` (``case_value_row``):
+        shape (n, A). ``R_c`` is the sum over the projections of each one's nearest case's
+        return (``summed``; 0 for a projection no case is near) or the return of the case Eq. 11
+        matched."""
+        masks, found = self._masks(states, rows)
         if summed and self.projections is not None and len(self.projections) > 1:
             total = np.zeros(len(states))
             for row in np.asarray(self.projections, dtype=np.int64):
-                near = self.retriever(states, row[None, :])
+                near = self._retrieve(states, rows, row[None, :])
                 total += np.where(np.asarray(near.found, dtype=bool), np.asarray(near.expected_return), 0.0)
         else:
             total = np.asarray(found.expected_return, dtype=np.float64)
@@ -209,7 +240,8 @@ class StateRuleHeuristic:
             np.array([r.action for r in self.rules], dtype=np.int64),
         )
 
-    def select(self, states: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def select(self, states: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Rules read the state alone: ``rows`` (the trials, ``HeuristicSource.select``) is unused."""
         out = np.zeros((len(states), self.num_actions), dtype=np.bool_)
         _rule_masks(np.ascontiguousarray(states, dtype=np.float64), *self.arrays(), out)
         return out, np.full(len(states), -1, dtype=np.int64)

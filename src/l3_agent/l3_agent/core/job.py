@@ -70,6 +70,9 @@ class HeuristicSpec:
     value_scale: float = 1.0  # values: Phi's scale of a case's return R (target per source reward)
     value_margin: float = 1.0  # values: how far below scale*R the other actions start (target reward)
     value_projections: str = "sum"  # values: R summed over every projection's nearest case | matched (Eq. 11's)
+    # cases: each trial t queries its own case base, ``trial_case_base(case_base, t)`` (built from
+    # source trial t) instead of ``case_base`` itself
+    per_trial: bool = False
 
     def __post_init__(self) -> None:
         if self.type not in HEURISTIC_TYPES:
@@ -80,6 +83,8 @@ class HeuristicSpec:
             raise ValueError(f"unknown heuristic use {self.use!r}; expected one of {CASE_USES}")
         if self.use == "values" and self.type != "cases":
             raise ValueError("heuristic use 'values' needs heuristic type 'cases'")
+        if self.per_trial and self.type != "cases":
+            raise ValueError("heuristic per_trial (a case base per trial) needs heuristic type 'cases'")
         if self.value_projections not in VALUE_PROJECTIONS:
             raise ValueError(f"unknown value_projections {self.value_projections!r}; expected one of "
                              f"{VALUE_PROJECTIONS}")  # fmt: skip
@@ -94,6 +99,20 @@ class HeuristicSpec:
     @property
     def resolved_kind(self) -> str:
         return self.kind or ("constant" if self.type == "hand_coded" else "advantage")
+
+
+def trial_case_base(name: str, trial: int) -> str:
+    """The name of trial ``trial``'s own case base in a set named ``name`` (``per_trial``)."""
+    return f"{name}-trial{int(trial)}"
+
+
+def case_base_names(job: LearningJob) -> list[str]:
+    """The case base each of ``job``'s trials queries, in row order: ``heuristic.case_base`` for
+    every trial, or with ``heuristic.per_trial`` each trial's own (trial ``first_trial + row``)."""
+    name = job.heuristic.case_base
+    if not job.heuristic.per_trial:
+        return [name] * job.trials
+    return [trial_case_base(name, job.first_trial + row) for row in range(job.trials)]
 
 
 @dataclass(frozen=True)
@@ -288,8 +307,8 @@ def execute(
         spec = job.heuristic
         cases, heuristic = heuristic, None
 
-        def advice(states: np.ndarray) -> np.ndarray:
-            return cases.values(states, spec.value_scale, spec.value_margin, spec.value_projections == "sum")
+        def advice(states: np.ndarray, rows: np.ndarray) -> np.ndarray:
+            return cases.values(states, spec.value_scale, spec.value_margin, spec.value_projections == "sum", rows)
 
     curves = run_learning(env, agent, job.episodes, heuristic, job.schedule, on_episodes, should_stop, on_step,
                           job.restart_return, advice)  # fmt: skip

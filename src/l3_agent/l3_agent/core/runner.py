@@ -16,8 +16,9 @@ the humanoid after reaching equilibrium or falling) goes on as ``restart_return`
   Q(s, a)``, traces cleared, a first action at the new state) while the episode's return and
   length go on. With -1 a step, a quick fall is then worth more to the learner than a slow goal.
 
-``advice`` (the case-seeded values, ``CaseHeuristic.values``) gives P(s, .) of every state the
-learner reads, for an agent built with a given prior (``td.given_prior``).
+``advice(states, rows)`` (the case-seeded values, ``CaseHeuristic.values``) gives P(s, .) of
+every state the learner reads (``rows``: their trials), for an agent built with a given prior
+(``td.given_prior``).
 """
 
 from __future__ import annotations
@@ -121,7 +122,7 @@ def run_learning(
     should_stop: Callable[[], bool] | None = None,
     on_step: Callable[[Environment], None] | None = None,
     restart_return: str = "episode",
-    advice: Callable[[np.ndarray], np.ndarray] | None = None,
+    advice: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
 ) -> LearningCurves:
     """Learn ``episodes`` episodes in every trial of ``env`` (the module docstring, also for
     ``restart_return`` and ``advice``); ``on_episodes`` gets the episodes each tick ended,
@@ -150,7 +151,7 @@ def run_learning(
         cases = np.full(n, -1, dtype=np.int64)
         on = rows & sched.enabled
         if on.any():
-            out[on], cases[on] = heuristic.select(states[on])
+            out[on], cases[on] = heuristic.select(states[on], np.flatnonzero(on))
         sched.note_cases(rows, cases)
         return out
 
@@ -162,7 +163,7 @@ def run_learning(
             return None
         out = np.zeros((n, agent.spec.num_actions))
         if rows.any():
-            out[rows] = advice(states[rows])
+            out[rows] = advice(states[rows], np.flatnonzero(rows))
         return out
 
     def choices(mask: np.ndarray | None) -> tuple:

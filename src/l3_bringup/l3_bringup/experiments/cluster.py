@@ -280,7 +280,7 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
     """The experiment's stages with every job's trials as shards on ``cluster`` (module
     docstring); finished shards under ``run_dir/shards``. ``resume``: reuse those (else the
     folder must hold none)."""
-    from l3_bringup.experiments.inprocess import source_output
+    from l3_bringup.experiments.inprocess import job_case_bases, source_output
     from l3_sim.core import make_domain
 
     store = ShardStore(Path(run_dir) / "shards")
@@ -315,7 +315,11 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
         mapping_in_store = ray.put(np.asarray(mapping.target_to_source))
         by_name = {cb.name: cb for cb in source.case_bases.values()}
         case_refs = {name: ray.put(cb) for name, cb in by_name.items()}
-        args = {job.label: (case_refs.get(job.heuristic.case_base), mapping_in_store) for job in jobs}
+        args = {  # a per-trial job's case bases go as one list (each shard takes its trials')
+            job.label: (ray.put(job_case_bases(job, by_name)) if job.heuristic.per_trial
+                        else case_refs.get(job.heuristic.case_base), mapping_in_store)
+            for job in jobs
+        }  # fmt: skip
         curves = {}
 
         def finished(label: str, results: list[ShardResult]) -> None:

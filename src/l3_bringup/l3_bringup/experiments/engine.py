@@ -17,7 +17,7 @@ others (the PyBullet humanoid) and the node graph use the lockstep runner.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from typing import NamedTuple
 
@@ -329,15 +329,20 @@ def _give_back(own: OwnRows, i: int) -> None:
 def run_batch(
     kernel: DomainKernel,
     agent: TDAgent,
-    hk: HeuristicKernel,
+    hk: HeuristicKernel | Sequence[HeuristicKernel],
     schedule: ScheduleState,
     on_episodes: Callable[[EpisodeBatch], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     *,
     threads: int | None = None,
 ) -> LearningCurves:
-    """``run_learning`` for a compiled domain: same arguments in array form, same curves."""
+    """``run_learning`` for a compiled domain: same arguments in array form, same curves; ``hk``
+    is every trial's heuristic or a sequence of one per trial (each trial's own case base)."""
     n, episodes, d = kernel.starts.shape
+    hks = [hk] * n if isinstance(hk, HeuristicKernel) else list(hk)
+    if len(hks) != n:
+        raise ValueError(f"{len(hks)} heuristics for {n} trials")
+    hk = hks[0]
     if kernel.kind not in COMPILED_PHYSICS:
         raise ValueError(f"no compiled physics for domain kind {kernel.kind}; known: {COMPILED_PHYSICS}")
     if n != agent.num_trials:
@@ -359,15 +364,19 @@ def run_batch(
     lr, push = agent.learners, np.ascontiguousarray(kernel.push, dtype=np.float64)
     starts = np.ascontiguousarray(kernel.starts, dtype=np.float64)
     lr.overrides[:] = 0
-    _begin(starts, ep, hk, sched, srule, agent.rule, agent.coder, agent.value_prior, lr, mask)
     shared = (ep, sched, lr, mask)  # each thread steps a trial on its own rows of these
     own = [_own_rows(shared, i) for i in range(n)]
+    for i in range(n):
+        ep_i, sched_i, lr_i, mask_i = own[i].rows
+        _begin(starts[i : i + 1], ep_i, hks[i], sched_i, srule, agent.rule, agent.coder, agent.value_prior, lr_i,
+               mask_i)  # fmt: skip
+        _give_back(own[i], i)
     stops = [min(stop, episodes) for stop in range(EPISODES_PER_CALL, episodes + EPISODES_PER_CALL, EPISODES_PER_CALL)]
 
     def advance(i: int, k: int) -> tuple[int, int]:
         """Run trial i to ``stops[k]`` episodes."""
         ep_i, sched_i, lr_i, mask_i = own[i].rows
-        _run(kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stops[k], ep_i, hk, sched_i,
+        _run(kernel.kind, kernel.params, push, kernel.max_steps, starts[i : i + 1], stops[k], ep_i, hks[i], sched_i,
              srule, agent.rule, agent.coder, agent.value_prior, lr_i, mask_i)  # fmt: skip
         _give_back(own[i], i)
         return i, k
@@ -413,16 +422,21 @@ def execute_batch(
     job: LearningJob,
     env,
     *,
-    case_base: CaseBase | None = None,
+    case_base: CaseBase | Sequence[CaseBase] | None = None,
     mapping: np.ndarray | None = None,
     on_episodes: Callable[[EpisodeBatch], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
     threads: int | None = None,
 ) -> JobResult:
-    """``l3_agent.core.job.execute`` on the engine: the case base is queried in the kernel."""
+    """``l3_agent.core.job.execute`` on the engine: the case base is queried in the kernel;
+    ``case_base`` is every trial's or a sequence of one per trial (``heuristic.per_trial``)."""
     agent = make_agent(job)
-    hk = heuristic_kernel(job, case_base, mapping)
-    schedule = ScheduleState(job.schedule, job.trials, len(hk.case_actions), seed=job.seed,
-                             first_trial=job.first_trial)  # fmt: skip
+    if isinstance(case_base, (list, tuple)):
+        hk = [heuristic_kernel(job, cb, mapping) for cb in case_base]
+        cases = max(len(h.case_actions) for h in hk)  # (the per-case tallies index any trial's cases)
+    else:
+        hk = heuristic_kernel(job, case_base, mapping)
+        cases = len(hk.case_actions)
+    schedule = ScheduleState(job.schedule, job.trials, cases, seed=job.seed, first_trial=job.first_trial)
     curves = run_batch(env.kernel(job.episodes), agent, hk, schedule, on_episodes, should_stop, threads=threads)
     return JobResult(curves, agent, case_samples(job, env, agent))

@@ -14,14 +14,15 @@ import os
 import queue as queue_module
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
-from l3_agent.core.job import JobResult, LearningJob, execute
+from l3_agent.core.job import JobResult, LearningJob, case_base_names, execute
 from l3_agent.core.runner import EpisodeBatch, LearningCurves
 from l3_bringup.experiments.engine import execute_batch, supports
+from l3_bringup.experiments.errors import UsageError
 from l3_bringup.progress import EpisodeProgress
 from l3_casebase.core import CaseBase, build_case_base, retrieve
 from l3_mapper.core import ActionMapping, HebbianSettings, VelocityChangeProbe, learn_mapping
@@ -72,13 +73,13 @@ def _watched(label: str, watch: Watch | None, bar_update: Callable) -> tuple[Cal
 @dataclass
 class SourceOutput:
     curves: LearningCurves
-    case_bases: dict[str, CaseBase]  # by construction
+    case_bases: dict[str, CaseBase]  # by name
     weights: np.ndarray  # the case-build trial's weights (value transfer reads its Q)
 
 
 def run_job(
     job: LearningJob,
-    case_base: CaseBase | None = None,
+    case_base: CaseBase | Sequence[CaseBase] | None = None,
     mapping: np.ndarray | None = None,
     *,
     env=None,
@@ -89,7 +90,8 @@ def run_job(
     """One learning job in this process: the batch engine when the domain is compiled.
 
     ``env``: the domain to learn on (default: a new ``job.domain``; the job resets it).
-    ``mapping``: the target -> source action mapping of a cases heuristic; a job that carries
+    ``case_base``: every trial's, or a sequence of one per trial (``heuristic.per_trial``, the
+    job's row order). ``mapping``: the target -> source action mapping of a cases heuristic; a job that carries
     its own (``heuristic.mapping``) uses that one, as the agent node does. ``on_step(env)``
     after every tick of a lockstep job (the batch engine has none).
     """
@@ -98,7 +100,10 @@ def run_job(
     env = env or make_domain(job.domain, job.trials, job.seed, first_trial=job.first_trial, **job.domain_options)
     if supports(env):
         return execute_batch(job, env, case_base=case_base, mapping=mapping, on_episodes=on_episodes, threads=workers)
-    retriever = case_retriever(case_base, job) if job.heuristic.type == "cases" and case_base is not None else None
+    retriever = None
+    if job.heuristic.type == "cases" and case_base is not None:
+        per_trial = isinstance(case_base, (list, tuple))
+        retriever = [case_retriever(cb, job) for cb in case_base] if per_trial else case_retriever(case_base, job)
     return execute(job, env, retriever=retriever, mapping=mapping, on_episodes=on_episodes, on_step=on_step)
 
 
@@ -122,7 +127,7 @@ def source_output(curves: LearningCurves, case_samples, weights: np.ndarray, sou
     ``JobResult.case_samples``: the build, its sampled states, their Q), the kept weights."""
     case_bases = {}
     for build, states, values in case_samples:
-        case_bases[build.construction] = build_case_base(
+        case_bases[build.name] = build_case_base(
             name=build.name,
             construction=build.construction,
             num_cases=build.num_cases,
@@ -210,7 +215,7 @@ def run_targets(
     of the job run alone.
     """
     by_name = {cb.name: cb for cb in case_bases.values()}
-    cases = [by_name.get(job.heuristic.case_base) for job in jobs]
+    cases = [job_case_bases(job, by_name) for job in jobs]
     if len(jobs) > 1 and (workers or os.cpu_count() or 1) > 1 and not _compiled(jobs[0]):
         return _run_in_processes(jobs, cases, mapping, progress, timings, on_done, watch)
     curves = {}
@@ -222,6 +227,22 @@ def run_targets(
         if on_done is not None:
             on_done(job.label, curves[job.label])
     return curves
+
+
+def job_case_bases(job: LearningJob, case_bases: dict[str, CaseBase]) -> CaseBase | list[CaseBase] | None:
+    """The case base ``job`` queries among ``case_bases`` (by name): one for all its trials, or
+    with ``heuristic.per_trial`` each trial's own (``job.case_base_names``); None for a job
+    without cases or whose case base is not there (the job then says so as it starts)."""
+    if job.heuristic.type != "cases":
+        return None
+    if not job.heuristic.per_trial:
+        return case_bases.get(job.heuristic.case_base)
+    names = case_base_names(job)
+    missing = [n for n in names if n not in case_bases]
+    if missing:
+        raise UsageError(f"learner {job.label!r}: no case base {missing[0]!r} for its trial (per_trial needs one "
+                         f"per target trial from the source stage; have {sorted(case_bases)})")  # fmt: skip
+    return [case_bases[n] for n in names]
 
 
 def _compiled(job: LearningJob) -> bool:

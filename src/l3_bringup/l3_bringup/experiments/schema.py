@@ -57,7 +57,7 @@ SCHEMA = _section(
         "base": {"type": "string"},
         "seed": {"type": "integer", "minimum": 0},
         "trials": _COUNT,
-        "source": _stage({"case_trial": _INT}),
+        "source": _stage({"case_trial": {"anyOf": [_INT, {"const": "per_trial"}]}}),
         "target": _stage(
             {
                 "projections": _PROJECTIONS,

@@ -14,12 +14,14 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from l3_agent.core.job import LearningJob, closest_name
+from l3_agent.core.job import LearningJob, closest_name, trial_case_base
 from l3_casebase.core import required_samples
 
 from .errors import SettingsError, UsageError
 from .schema import TRANSFERS, settings_problems
 
+PER_TRIAL = "per_trial"  # source.case_trial: a case base per target trial, each from its own source trial
+CASE_SEED_STRIDE = 16  # per-trial case bases: trial t samples with the shared base's seed + 16 (t + 1)
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 
 
@@ -147,22 +149,35 @@ class Experiment:
                                                          job["tile_coding"])  # fmt: skip
         return job
 
+    @property
+    def per_trial_cases(self) -> bool:
+        """Whether every target trial has its own case base, built from the source trial of the
+        same index (``source.case_trial: per_trial``), instead of one from ``case_trial``."""
+        return self.settings["source"].get("case_trial", -1) == PER_TRIAL
+
     def source_job(self, constructions: list[str] | None = None) -> LearningJob:
+        """The source job, building a case base of every construction in ``constructions``
+        (default: the experiment's): from source trial ``source.case_trial``, or one per trial
+        (``per_trial``: trial t's named ``trial_case_base(name, t)``, its states drawn from a
+        stream of its own)."""
         s, cb = self.settings, self.settings["casebase"]
         job = self._job_dict("source", 0)
         wanted = constructions or [cb["construction"]]
+        case_trial = s["source"].get("case_trial", -1)
+        own = range(int(s["trials"])) if self.per_trial_cases else [None]  # None: the one shared base
         job["build_cases"] = [
             {
-                "name": self.case_base_name(c),
+                "name": self.case_base_name(c) if t is None else trial_case_base(self.case_base_name(c), t),
                 "construction": c,
                 "num_cases": cb["num_cases"],
                 "best_q_variant": cb.get("best_q_variant", "paper"),
-                "trial": s["source"].get("case_trial", -1),
-                "seed": int(s["seed"]) + 1000 + i,
+                "trial": case_trial if t is None else t,
+                "seed": int(s["seed"]) + 1000 + i + (0 if t is None else CASE_SEED_STRIDE * (t + 1)),
                 "samples": required_samples(c, cb["num_cases"], cb.get("best_q_variant", "paper")),
                 "scope": list(cb.get("scope") or []),
             }
             for i, c in enumerate(wanted)
+            for t in own
         ]
         return LearningJob.from_dict(job)
 
@@ -221,6 +236,7 @@ class Experiment:
             heuristic.setdefault("threshold", s["casebase"]["threshold"])
             heuristic.setdefault("projections", s["target"].get("projections"))
             heuristic.setdefault("action_projection", s["target"].get("action_projection"))
+            heuristic.setdefault("per_trial", self.per_trial_cases)
         job["label"] = label
         return LearningJob.from_dict(job)
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import hashlib
 import json
 import re
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -99,14 +99,17 @@ class ShardResult:
 def run_shard(
     job: LearningJob,
     shard: Shard,
-    case_base: CaseBase | None = None,
+    case_base: CaseBase | Sequence[CaseBase] | None = None,
     mapping: np.ndarray | None = None,
     on_episodes: Callable[[EpisodeBatch], None] | None = None,
 ) -> ShardResult:
-    """``shard`` of ``job`` in this process, on one thread (``inprocess.run_job``)."""
+    """``shard`` of ``job`` in this process, on one thread (``inprocess.run_job``);
+    ``case_base``: the job's, or one per trial of the whole job (the shard takes its own)."""
     from l3_bringup.experiments.inprocess import run_job
 
     part = shard_job(job, shard)
+    if isinstance(case_base, (list, tuple)):
+        case_base = list(case_base[shard.first : shard.stop])
     result = run_job(part, case_base, mapping, workers=1, on_episodes=on_episodes)
     held = [k for k, b in enumerate(job.build_cases) if shard.first <= _resolved(b.trial, job.trials) < shard.stop]
     samples = {k: (states, values) for k, (_, states, values) in zip(held, result.case_samples, strict=True)}

@@ -115,7 +115,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     else:
         with EpisodeProgress(f"source {job.domain} (graph)", job.trials * job.episodes, enabled=progress) as bar:
             source_returns = curves_of(client.run_job(exp.name, "source", job, progress=bar.advance)).returns
-    case_bases = {b.construction: client.case_base(b.name) for b in job.build_cases}
+    case_bases = {b.name: client.case_base(b.name) for b in job.build_cases}
     timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
     t0 = time.perf_counter()
     mapping_msg = client.learn_mapping(s["mapping"], s["source"]["domain"], s["target"]["domain"], int(s["seed"]) + 2)

@@ -16,7 +16,7 @@ chooses the mappings from the experiment's ``value_transfer`` section (``mountai
   the sum of the projections' source values; the 3D car needs both axes at the goal, so the
   sum is on the scale of its returns).
 
-The source weights are the case-build trial's (``source.case_trial``).
+The source weights are the case-build trial's (``source.case_trial``; with ``per_trial``, trial 0's).
 """
 
 from __future__ import annotations
