@@ -105,3 +105,37 @@ def test_a_bug_prints_its_traceback_and_a_bad_argument_one_line(monkeypatch, cap
     monkeypatch.setattr(graph, "params_file_text", refused)
     assert main(["params", "demo"]) == 2
     assert capsys.readouterr().err == "l3: error: --learner 'x' is not a learner of 'demo'\n"
+
+
+def test_every_subcommand_reads_every_option_its_usage_shows():
+    """A walk of every ``l3`` subcommand's options: each one its usage shows is read by the
+    command (its function or the cli helpers it calls), so none is shown and then ignored, as
+    ``reproduce --runs-dir`` was."""
+    import argparse
+    import inspect
+    import re
+
+    from l3_bringup import cli
+
+    def reads(func, seen=None) -> str:
+        seen = set() if seen is None else seen
+        if func.__name__ in seen:
+            return ""
+        seen.add(func.__name__)
+        text = inspect.getsource(func)
+        helpers = {n for n in re.findall(r"\b((?:cmd)?_\w+)\(", text) if callable(getattr(cli, n, None))}
+        return text + "".join(reads(getattr(cli, n), seen) for n in sorted(helpers))
+
+    subparsers = next(a for a in cli.parser()._actions if isinstance(a, argparse._SubParsersAction))
+    checked = 0
+    for name, sub in subparsers.choices.items():
+        func = sub.get_default("func")
+        text = reads(func)
+        for action in sub._actions:
+            if action.dest in ("help", argparse.SUPPRESS) or len(action.choices or ()) == 1:
+                continue  # (a verb with one choice, ``l3 bag repair``, says nothing to read)
+            used = f"args.{action.dest}" in text or f'getattr(args, "{action.dest}"' in text
+            shown = action.option_strings or action.dest
+            assert used, f"l3 {name}: {shown} is shown but {func.__name__} never reads it"
+            checked += 1
+    assert len(subparsers.choices) >= 12 and checked > 60

@@ -4,6 +4,9 @@ exit code 2, and no run folder is made."""
 
 from __future__ import annotations
 
+import re
+from pathlib import Path
+
 import pytest
 
 from l3_bringup.cli import main
@@ -70,3 +73,92 @@ def test_the_command_line_refuses_before_any_stage(how, tmp_path, capsys):
     assert main(["reproduce", "table2", "--set", "mapping.bais=0.1", "--runs-dir", str(runs)]) == 2
     assert "mapping.bais: unknown setting (did you mean 'mapping.bias'?)" in capsys.readouterr().err
     assert not runs.exists()
+
+
+REPO = Path(__file__).resolve().parents[1]
+FILE_SUFFIXES = (".json", ".sqlite", ".yaml", ".md", ".csv", ".npz", ".png", ".mcap")
+SETTING = re.compile(r"`((?:\*|source|target|casebase|mapping|metrics|value_transfer|recording|algorithms)\.[^` =:]+)")
+
+
+def test_the_settings_page_is_the_schema_rendered():
+    """docs/settings.md cannot drift from the schema and the job classes it is made from."""
+    from l3_bringup.experiments.schema import settings_reference
+
+    page = (REPO / "docs" / "settings.md").read_text()
+    assert page == settings_reference(), "regenerate: python -m l3_bringup.experiments.schema > docs/settings.md"
+
+
+def _setting_exists(path: str) -> bool:
+    """Whether a dotted setting the docs name is one the schema or a job class knows (a
+    domain's ``domain_options`` are its own; ``*`` is source and target alike, a label any)."""
+    from dataclasses import fields
+
+    from l3_agent.core.job import HeuristicSpec
+    from l3_agent.core.schedule import HeuristicSchedule
+    from l3_agent.core.td import TDSettings
+    from l3_agent.core.tile_coding import TileCoderSpec
+    from l3_bringup.experiments.schema import SCHEMA
+
+    jobs = {"learner": TDSettings, "tile_coding": TileCoderSpec, "heuristic": HeuristicSpec,
+            "schedule": HeuristicSchedule}  # fmt: skip
+    parts = path.split(".")
+    node = SCHEMA
+    if parts[0] == "*":
+        parts[0] = "target"
+    for k, part in enumerate(parts):
+        if "anyOf" in node:
+            node = next(s for s in node["anyOf"] if s.get("type") == "object")
+        props = node.get("properties", {})
+        if part in props:
+            node = props[part]
+        elif isinstance(node.get("additionalProperties"), dict):  # a learner's label
+            node = node["additionalProperties"]
+        else:
+            return False
+        if part == "domain_options":
+            return True
+        if part in jobs and k + 1 < len(parts):
+            known = {f.name for f in fields(jobs[part])} | ({"lambda"} if part == "learner" else set())
+            return parts[k + 1] in known and k + 2 == len(parts)
+    return True
+
+
+def test_every_setting_the_docs_name_is_a_setting():
+    """A dotted setting in README or docs/ (`target.restart_return`, `algorithms.*.heuristic.rules`)
+    names one the schema or a job class knows, so a renamed setting cannot linger in a page."""
+    named = set()
+    for page in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]:
+        for path in SETTING.findall(page.read_text()):
+            if not path.endswith(FILE_SUFFIXES) and "<" not in path:
+                named.add((page.name, path))
+    assert len(named) > 40  # (the pages do name settings: the scan is not vacuous)
+    unknown = sorted(f"{page}: {path}" for page, path in named if not _setting_exists(path))
+    assert not unknown, unknown
+    assert not _setting_exists("target.schedule.xi_decy") and not _setting_exists("casebase.thresold")
+
+
+CONFIG_BLOCK = re.compile(r"(?:<!-- config: (?P<path>[^ ]+) -->\n)?```yaml\n(?P<body>.*?)```", re.S)
+
+
+def test_every_config_the_docs_show_is_the_packaged_file_and_loads():
+    """A YAML block in README or docs/ names the packaged file it shows (``<!-- config: PATH -->``
+    above it); every top-level section it shows equals that file's, and the file loads as the
+    experiment (or the sweep) it is, every setting checked."""
+    import yaml
+
+    from l3_bringup.commands.sweep import load_sweep
+
+    shown = 0
+    for page in [REPO / "README.md", *sorted((REPO / "docs").glob("*.md"))]:
+        for block in CONFIG_BLOCK.finditer(page.read_text()):
+            assert block["path"], f"{page.name}: a yaml block names no packaged file (<!-- config: PATH -->)"
+            path = REPO / block["path"]
+            packaged, body = yaml.safe_load(path.read_text()), yaml.safe_load(block["body"])
+            for key, value in body.items():
+                assert packaged.get(key) == value, f"{page.name}: {key} differs from {block['path']}"
+            if "sweep" in packaged:
+                assert load_sweep(path)[1]  # (every point checked)
+            else:
+                checked_experiment(load_experiment(str(path)))
+            shown += 1
+    assert shown >= 2

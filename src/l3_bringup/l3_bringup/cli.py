@@ -243,15 +243,17 @@ def parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="l3", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True)
 
-    def sized(q, config):
+    def sized(q, config, runs_here: bool = True):
+        """The experiment's options; ``runs_here``: the command runs it (workers, a run folder)."""
         q.add_argument("--config", default=config, help="experiment YAML (path or packaged name)")
         q.add_argument("--trials", type=int, help="override the number of trials")
         q.add_argument("--episodes", type=int, help="override the number of target episodes")
         q.add_argument("--seed", type=int, help="override the experiment seed")
         q.add_argument("--set", action="append", metavar="KEY=VALUE",
                        help="override any setting: a dotted key and a YAML value, e.g. mapping.parallel=1")  # fmt: skip
-        q.add_argument("--workers", type=int, default=None, help="parallel processes (default: cores)")
-        q.add_argument("--runs-dir", default="runs", type=Path)
+        if runs_here:
+            q.add_argument("--workers", type=int, default=None, help="parallel processes (default: cores)")
+            q.add_argument("--runs-dir", default="runs", type=Path)
 
     q = sub.add_parser("demo", help="the L3 pipeline through the node graph (small)")
     sized(q, DEFAULT_CONFIG["demo"])
@@ -316,7 +318,7 @@ def parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_results)
     q = sub.add_parser("stage", help="one stage of an experiment through a running node graph")
     q.add_argument("stage", choices=("source", "mapping", "target"))
-    sized(q, DEFAULT_CONFIG["stage"])
+    sized(q, DEFAULT_CONFIG["stage"], runs_here=False)  # (the running graph does the work)
     q.add_argument("--ns", default="l3", help="graph namespace (the nodes are <ns>/source, <ns>/agent, ...)")
     q.add_argument("--learner", help="target: the learner (default: the experiment's first that uses cases)")
     q.add_argument("--print-goal", action="store_true", help="print the action goal for `ros2 action send_goal`")
