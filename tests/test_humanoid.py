@@ -99,6 +99,7 @@ def test_bad_settings_are_refused_with_a_reason():
         ({"physics_hz": 75.0}, "whole number"),
         ({"goal_pitch_deg": float("nan")}, "goal_pitch_deg"),
         ({"start_lean_deg": 90.0}, "start_lean_deg"),
+        ({"goal": "head"}, "unknown goal"),
         ({"wings": 2}, "unknown humanoid setting"),
     ]
     for bad, match in refused:
@@ -158,3 +159,43 @@ def test_with_robot_spacing_0_every_robot_moves_as_alone():
             own = np.array([alone.step(row[i : i + 1]).final_states[0] for row in actions])
             alone.close()
             np.testing.assert_array_equal(own, runs[:, i], err_msg=f"robot {i}, spacing {spacing}")
+
+
+@pytest.mark.parametrize("legs", ["merged", "two"])
+def test_the_whole_body_goal_is_the_centre_of_mass_leaning_over_the_ankle(legs):
+    """``goal: com``, from rigid-body geometry and PyBullet's own masses and link centres: a
+    start turns the straight body but its feet (they stay flat) about the ankle axis by its lean
+    L, so the lean of the centre of mass over the ankle is that of the upright robot's link
+    centres with every one but the feet's turned by L. The goal then reads that lean."""
+    upright = make_domain("humanoid", 1, 0, legs=legs, goal="com", start_lean_deg=0.0, start_outside_goal=False)
+    c, body = upright._client, upright._robots[0]
+    links = range(c.getNumJoints(body))
+    masses = np.array([c.getDynamicsInfo(body, link)[0] for link in range(-1, len(links))])
+    centres = [c.getBasePositionAndOrientation(body)[0]]
+    centres += [c.getLinkState(body, link, computeForwardKinematics=1)[0] for link in links]
+    ankle = np.array(c.getLinkState(body, 2, computeForwardKinematics=1)[4])
+    rel = (np.array(centres) - ankle)[:, [0, 2]]  # (x, z) about the ankle axis
+    feet = np.array([False] + [link % 3 == 2 for link in links])
+    upright.close()
+
+    def lean_of(start: float) -> float:
+        cos, sin = np.cos(start), np.sin(start)
+        turned = np.where(feet[:, None], rel, np.column_stack([cos * rel[:, 0] + sin * rel[:, 1],
+                                                                -sin * rel[:, 0] + cos * rel[:, 1]]))  # fmt: skip
+        x, z = masses @ turned / masses.sum()
+        return float(np.arctan2(x, z))
+
+    env = make_domain("humanoid", 6, 2, legs=legs, goal="com", start_outside_goal=False)
+    starts = env.reset().states[:, 3]  # L: the torso's start pitch
+    np.testing.assert_allclose(env._lean, [lean_of(L) for L in starts], atol=1e-9)
+    assert (env._lean_rate == 0).all() and np.abs(env._lean).max() > 2 * DEG
+    torso = make_domain("humanoid", 6, 2, legs=legs, start_outside_goal=False)
+    for _ in range(5):
+        env.step(np.full(6, ACTION_NAMES.index("none")))
+        torso.step(np.full(6, ACTION_NAMES.index("none")))
+    fallen, goal = env._standing_and_balanced()
+    band = 2.0 * DEG
+    np.testing.assert_array_equal(goal, ~fallen & (np.abs(env._lean) <= band) & (np.abs(env._lean_rate) <= 0.2))
+    np.testing.assert_array_equal(env._state, torso._state)  # (the goal reading changes no motion)
+    env.close()
+    torso.close()

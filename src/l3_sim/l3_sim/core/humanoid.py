@@ -24,7 +24,9 @@ again while it lies inside the goal band (``start_outside_goal``), so that no go
 for a start. The paper leaves open, and these settings choose (``HumanoidSettings``):
 
 * goal ("equilibrium"): torso pitch within +-``goal_pitch_deg`` of upright and its rate below
-  ``goal_rate`` rad/s while standing; reward +1 there, -1 on every other step;
+  ``goal_rate`` rad/s while standing (``goal: torso``), or the whole body's lean, the line from
+  the ankle axis to the centre of mass, within that band and turning slower than that
+  (``goal: com``); reward +1 there, -1 on every other step;
 * ``after_goal`` / ``after_fall``: ``restart`` (a new random lean, the 120 s episode goes on, so
   an episode counts how many times the robot reached equilibrium, Fig. 8's y axis) or ``end``
   (the episode ends there); a fall is the torso pitched beyond ``fall_pitch_deg`` or its
@@ -75,6 +77,9 @@ ACTION_DELTAS = {"hip+": (0, 0.5), "hip-": (0, -0.5), "knee+": (1, 0.5), "knee-"
 AFTER = ("restart", "end")
 SOLVERS = ("dantzig", "sequential_impulse")
 LEGS = ("merged", "two")
+# what "equilibrium" reads (``HumanoidSettings.goal``): the torso's pitch (the state's, Eq. 15's
+# "leaning") | the whole body's lean: the centre of mass over the ankle axis
+GOALS = ("torso", "com")
 GROUND_GROUP, ROBOT_GROUP = 1, 2  # collision filter bits: robots touch the ground, not each other
 
 
@@ -214,6 +219,11 @@ class HumanoidSettings:
     # action at all: such a lean is drawn again from the robot's stream, so every goal is reached
     # by acting | false: keep the draw (about one start in ten is then a goal at +-20 / +-2 deg)
     start_outside_goal: bool = True
+    # the goal: ``goal`` within +-goal_pitch_deg of upright, its rate below goal_rate rad/s.
+    # torso: the torso's pitch and pitch rate | com: the lean of the line from the ankle axis to
+    # the whole body's centre of mass (PyBullet's link masses and centres), its rate the change
+    # over one control step
+    goal: str = "torso"
     goal_pitch_deg: float = 2.0
     goal_rate: float = 0.2
     fall_pitch_deg: float = 50.0
@@ -239,6 +249,8 @@ class HumanoidSettings:
             raise ValueError(f"unknown legs {self.legs!r}; expected one of {LEGS}")
         if self.solver not in SOLVERS:
             raise ValueError(f"unknown solver {self.solver!r}; expected one of {SOLVERS}")
+        if self.goal not in GOALS:
+            raise ValueError(f"unknown goal {self.goal!r}; expected one of {GOALS}")
         positive = ("control_s", "episode_s", "physics_hz", "joint_force", "joint_gain", "goal_pitch_deg",
                     "goal_rate", "fall_pitch_deg", "fall_height")  # fmt: skip
         for name in positive:
@@ -296,10 +308,10 @@ class Humanoid:
         # the calls made per robot per step, bound to this world once (BulletClient makes a new
         # functools.partial on every attribute access: about 2.3 us a call here)
         cid = self._client._client
-        self._joint_states, self._base_pose, self._base_velocity, self._motor, self._step_world = (
+        self._joint_states, self._base_pose, self._base_velocity, self._motor, self._step_world, self._links = (
             partial(f, physicsClientId=cid)
             for f in (pybullet.getJointStates, pybullet.getBasePositionAndOrientation, pybullet.getBaseVelocity,
-                      pybullet.setJointMotorControl2, pybullet.stepSimulation)
+                      pybullet.setJointMotorControl2, pybullet.stepSimulation, pybullet.getLinkStates)
         )  # fmt: skip
         self._spacing = s.robot_spacing  # m between robots along y (they never touch: collisions are filtered)
         self._legs = 1 if s.legs == "merged" else 2  # joints: hip, knee, ankle per leg
@@ -330,6 +342,8 @@ class Humanoid:
         c.setCollisionFilterGroupMask(ground, -1, GROUND_GROUP, GROUND_GROUP | ROBOT_GROUP)
         c.changeDynamics(ground, -1, lateralFriction=1.0)
         self._robots = [self._build(i) for i in range(self.num_trials)]
+        body = self._robots[0]  # (every robot is built alike) the masses as PyBullet holds them
+        self._masses = np.array([c.getDynamicsInfo(body, link)[0] for link in range(-1, c.getNumJoints(body))])
 
     def _y(self, index: int) -> float:
         """Where robot ``index`` of this world stands along y (m): the experiment's trial
@@ -420,6 +434,8 @@ class Humanoid:
         self._steps = np.zeros(self.num_trials, dtype=np.int64)
         self._state = np.zeros((self.num_trials, len(STATE_NAMES)))
         self._height = np.zeros(self.num_trials)  # torso centre of mass above the ground (m)
+        self._lean = np.zeros(self.num_trials)  # goal "com": the body's lean over the ankle (rad)
+        self._lean_rate = np.zeros(self.num_trials)  # its change over the last control step (rad/s)
         self._start(np.arange(self.num_trials))
         return ResetResult(self._state.copy())
 
@@ -444,6 +460,7 @@ class Humanoid:
             self._command(int(i))
             self._steps[i] = 0
         self._measure(trials)
+        self._lean_rate[trials] = 0.0  # (at rest)
 
     def _start_lean(self, i: int) -> float:
         """Robot ``i``'s next start lean (rad) from its stream: ~ U[-start_lean_deg, start_lean_deg]
@@ -474,24 +491,40 @@ class Humanoid:
         """
         trials = np.asarray(trials, dtype=np.int64)
         robots, joints, pose, velocity = self._robots, self._joint_states, self._base_pose, self._base_velocity
-        rows = []  # per trial: ankle, knee, hip, pitch rate, height, quaternion x, y, z, w
+        rows = []  # per trial: ankle, knee, hip, pitch rate, height, quaternion x, y, z, w, torso centre x, y, z
         for i in trials.tolist():
             body = robots[i]
             hip, knee, ankle = joints(body, (0, 1, 2))
             pos, quat = pose(body)
-            rows.append((ankle[0], knee[0], hip[0], velocity(body)[1][1], pos[2], *quat))
+            rows.append((ankle[0], knee[0], hip[0], velocity(body)[1][1], pos[2], *quat, *pos))
         m = np.array(rows)
-        x, y, z, w = m[:, 5:].T
+        x, y, z, w = m[:, 5:9].T
         pitch = np.arcsin(np.clip(-2.0 * (x * z - w * y), -1.0, 1.0))
         self._state[trials] = np.column_stack([m[:, :3], pitch, m[:, 3]])
         self._height[trials] = m[:, 4]
+        if self.settings.goal == "com":
+            centres = zip(trials.tolist(), m[:, 9:12], strict=True)
+            lean = np.array([self._body_lean(robots[i], pos) for i, pos in centres])
+            self._lean_rate[trials] = (lean - self._lean[trials]) / self.settings.control_s
+            self._lean[trials] = lean
+
+    def _body_lean(self, body: int, base: np.ndarray) -> float:
+        """The lean (rad, forward positive) of the line from the ankle axis to the body's centre of
+        mass: the mass-weighted centres of the torso (``base``) and every link, as PyBullet's
+        forward kinematics places them; the ankle is the foot link's frame (its joint)."""
+        links = self._links(body, list(range(len(self._masses) - 1)), computeForwardKinematics=1)
+        centres = np.array([base, *(link[0] for link in links)])
+        com = self._masses @ centres / self._masses.sum()
+        ankle = np.asarray(links[2][4])  # (two legs: the left foot's; the legs move alike in x and z)
+        return float(np.arctan2(com[0] - ankle[0], com[2] - ankle[2]))
 
     def _standing_and_balanced(self) -> tuple[np.ndarray, np.ndarray]:
         """Per trial: fallen, and at the goal (upright, slow, standing)."""
         s = self.settings
         pitch, rate = self._state[:, 3], self._state[:, 4]
         fallen = (np.abs(pitch) > s.fall_pitch_deg * DEG) | (self._height < s.fall_height)
-        goal = ~fallen & (np.abs(pitch) <= s.goal_pitch_deg * DEG) & (np.abs(rate) <= s.goal_rate)
+        lean, lean_rate = (pitch, rate) if s.goal == "torso" else (self._lean, self._lean_rate)
+        goal = ~fallen & (np.abs(lean) <= s.goal_pitch_deg * DEG) & (np.abs(lean_rate) <= s.goal_rate)
         return fallen, goal
 
     def step(self, actions: np.ndarray) -> StepResult:
