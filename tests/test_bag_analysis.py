@@ -285,3 +285,66 @@ def test_the_bag_draws_the_car_and_its_layout_names_its_topics(demo_run, tmp_pat
     layout = json.loads((demo_run / "foxglove_layout.json").read_text())
     named = {m.group(1) for p in paths(layout) if (m := re.match(r"(/[A-Za-z0-9_/]+)", p))}
     assert named and {t for t in named if "joint_states" not in t} <= topics, named - topics  # (a car has no joints)
+
+
+SERIES_PATH = re.compile(r'^(?P<topic>/[^{.]+)(?:\{(?P<field>\w+)=="(?P<want>[^"]*)"\})?\.(?P<path>.+)$')
+
+
+def _values(messages: dict, path: str) -> list[float]:
+    """The numbers a Foxglove message path (``/topic{field=="x"}.a.b[k]``) reads from ``messages``
+    (topic -> decoded messages): the path evaluated here, independently of the layout code."""
+    m = SERIES_PATH.match(path)
+    assert m, path
+    out = []
+    for msg in messages.get(m["topic"], []):
+        if m["field"] and getattr(msg, m["field"]) != m["want"]:
+            continue
+        value = msg
+        for part in m["path"].split("."):
+            name, _, index = part.partition("[")
+            value = getattr(value, name)
+            if index:
+                value = value[int(index.rstrip("]"))]
+        out.append(float(value))
+    return out
+
+
+def test_every_plot_series_of_the_demo_layout_reads_x_and_y_from_its_bag(demo_run):
+    """Every plot series of the demo's foxglove_layout.json, decoded from the demo's bag along its
+    own value and x paths, has points (no series without x, none of a learner that does not
+    publish), and each 3D panel shows one simulator."""
+    from rosbags.highlevel import AnyReader
+
+    from l3_bringup.recording.recorder import l3_typestore
+
+    layout = json.loads((demo_run / "foxglove_layout.json").read_text())
+    panels = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            if node.get("type") == "panel":
+                panels.append(node)
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v)
+
+    walk(layout)
+    series = [s for p in panels if p["panelType"] == "Plot" for s in p["config"]["paths"]]
+    topics = {SERIES_PATH.match(s[k])["topic"] for s in series for k in ("value", "xValuePath")}
+    messages: dict[str, list] = {}
+    with AnyReader([demo_run / "bag"], default_typestore=l3_typestore()) as reader:
+        wanted = [c for c in reader.connections if c.topic in topics]
+        for conn, _, raw in reader.messages(connections=wanted):
+            messages.setdefault(conn.topic, []).append(reader.deserialize(raw, conn.msgtype))
+    assert series
+    for s in series:
+        ys, xs = _values(messages, s["value"]), _values(messages, s["xValuePath"])
+        assert ys and len(xs) == len(ys), (s["label"], s["value"])
+        assert xs == sorted(xs) and xs[0] == 0  # the episodes of that learner, from the first
+    labels = {s["label"] for s in series}
+    assert labels == {"L3-SARSA(λ)", "L3-SARSA(λ) xi", "L3-SARSA(λ) heuristic_fraction"}  # (the graph's learner)
+    scenes = [p["config"]["topics"] for p in panels if p["panelType"] == "ThreeDee"]
+    assert [len(t) for t in scenes] == [1, 1]  # one simulator a panel: the source's, the target's
+    assert [next(iter(t)).rsplit("/", 2)[1:] for t in scenes] == [["source", "markers"], ["target", "markers"]]

@@ -91,5 +91,49 @@ def test_a_lockstep_job_shows_its_scene():
     got, _ = watch_run("humanoid", HUMANOID, topics)
     scenes = got["/live/q_learning/scene"]
     assert scenes and scenes[0][0]["schemaName"] == "foxglove.SceneUpdate" and scenes[0][0]["encoding"] == "protobuf"
-    assert all(len(payload) > 200 for _, payload in scenes)  # robots' shapes in every update
+    updates = [_scene_update(channel, payload) for channel, payload in scenes]
+    for update in updates:  # every update draws both robots, each its own entity, apart along y
+        robots = {e.id: e for e in update.entities if e.id != "world"}
+        assert set(robots) == {"Q-learning/trial0", "Q-learning/trial1"}
+        assert all(e.frame_id == "world" and len(e.cubes) + len(e.spheres) >= 4 for e in robots.values())
+        ys = [np.mean([c.pose.position.y for c in robots[f"Q-learning/trial{t}"].cubes]) for t in (0, 1)]
+        assert ys[1] - ys[0] > 0.5  # (robot_spacing 1 m: two robots are not drawn in one place)
     assert len(got["/live/q_learning/curve"]) == 2
+
+
+def _scene_update(channel: dict, payload: bytes):
+    """``payload`` decoded with the protobuf schema the channel advertised (a FileDescriptorSet,
+    base64), by the protobuf runtime rather than the SDK that wrote it."""
+    import base64
+
+    from google.protobuf import descriptor_pb2, descriptor_pool, message_factory
+
+    files = descriptor_pb2.FileDescriptorSet.FromString(base64.b64decode(channel["schema"]))
+    pool = descriptor_pool.DescriptorPool()
+    for f in files.file:
+        pool.Add(f)
+    return message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"])).FromString(payload)
+
+
+def test_the_live_layout_gives_each_learner_its_scene_panel_and_its_own_x_values():
+    """Each learner's robots in a 3D panel of their own (every learner's world puts its robots
+    at the same places), and every plot series reads its x (the episode) from its own topic."""
+    from l3_bringup.reports.layout import live_layout
+
+    layout = json.loads(live_layout(["source", "Q-learning", "L3-Q"]))
+    panels = []
+
+    def walk(node):
+        if isinstance(node, dict):
+            panels.append(node) if node.get("type") == "panel" else None
+            for v in node.values():
+                walk(v)
+        elif isinstance(node, list):
+            for v in node:
+                walk(v)
+
+    walk(layout)
+    scenes = [list(p["config"]["topics"]) for p in panels if p["panelType"] == "ThreeDee"]
+    assert scenes == [["/live/source/scene"], ["/live/q_learning/scene"], ["/live/l3_q/scene"]]
+    series = [s for p in panels if p["panelType"] == "Plot" for s in p["config"]["paths"]]
+    assert series and all(s["xValuePath"] == s["value"].rsplit(".", 1)[0] + ".episode" for s in series)

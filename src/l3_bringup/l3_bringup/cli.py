@@ -110,7 +110,8 @@ def cmd_run(args) -> int:
 def cmd_layout(args) -> int:
     from l3_bringup.reports.layout import graph_layout
 
-    text = graph_layout(args.namespace, Experiment(load_experiment(args.config)).labels)
+    exp = Experiment(load_experiment(args.config))
+    text = graph_layout(args.namespace, exp.graph_labels, joints=exp.settings["target"]["domain"] == "humanoid")
     if args.out is None:
         print(text)
         return 0

@@ -91,7 +91,9 @@ def demo(exp: Experiment, *, runs_dir, attach: str | None = None, workers: int |
                 if b is not None:
                     print(f"recorded {sum(b.counts.values())} messages on {len(b.counts)} topics to {b.path}")
         doc = write_run(exp, outputs, run_dir, backend="graph")
-        (run_dir / "foxglove_layout.json").write_text(graph_layout(namespace, exp.labels))
+        (run_dir / "foxglove_layout.json").write_text(
+            graph_layout(namespace, exp.graph_labels, joints=exp.settings["target"]["domain"] == "humanoid")
+        )
     finally:
         rclpy.try_shutdown()
     print(format_table2(algorithm_metrics(doc), PAPER_TABLE2))

@@ -138,6 +138,18 @@ class Experiment:
     def labels(self) -> list[str]:
         return list(self.settings["algorithms"])
 
+    @property
+    def inprocess_labels(self) -> list[str]:
+        """The learners that run on the cores beside the node graph (``backend: inprocess``)."""
+        return [
+            label for label, algo in self.settings["algorithms"].items() if (algo or {}).get("backend") == "inprocess"
+        ]
+
+    @property
+    def graph_labels(self) -> list[str]:
+        """The learners the node graph's agent runs (and publishes the curves of)."""
+        return [label for label in self.labels if label not in self.inprocess_labels]
+
     def _job_dict(self, stage: str, seed_offset: int) -> dict:
         s = self.settings
         job = {

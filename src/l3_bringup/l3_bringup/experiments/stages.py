@@ -127,7 +127,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     t0 = time.perf_counter()
     transfers, record = value_baselines(exp, local_source, mapping_msg.target_to_source)
     returns, steps, local_curves = {}, {}, {}
-    local = [label for label in exp.labels if (s["algorithms"][label] or {}).get("backend") == "inprocess"]
+    local = exp.inprocess_labels
     if local:
         jobs = [exp.target_job(label, transfers) for label in local]
         for label, curves in inprocess.run_targets(
