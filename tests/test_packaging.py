@@ -46,6 +46,7 @@ MODULE_KEYS = {
     "gymnasium": "python3-gymnasium-pip",
     "foxglove": "python3-foxglove-sdk-pip",
     "websockets": "python3-websockets-pip",
+    "google": "python3-protobuf",  # google.protobuf: test_live decodes the live scene with it
 }
 # optional dependencies: imported only by the commands that need them, declared with a condition
 OPTIONAL = {"ray": "python3-ray-pip"}  # --ray ADDRESS (L3_WITH_RAY=1 rosdep install ...)

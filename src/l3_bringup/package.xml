@@ -37,6 +37,7 @@
   <test_depend>python3-gymnasium-pip</test_depend>
   <test_depend>python3-ray-pip</test_depend>
   <test_depend>python3-websockets-pip</test_depend>
+  <test_depend>python3-protobuf</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
