@@ -19,6 +19,7 @@ import yaml
 
 from l3_common.arrays import flat, int32s, rows
 from l3_common.caller import ServiceCaller
+from l3_common.retrieval import RetrievalArrays
 from l3_common.service import PeerUnavailable, RemoteError
 from l3_msgs.srv import QueryCases, ReleaseDomain, ResetDomain, StepDomain
 
@@ -120,14 +121,7 @@ class SimClient:
         return result
 
 
-@dataclass(frozen=True)
-class RemoteRetrieval:
-    found: np.ndarray
-    case_index: np.ndarray
-    action: np.ndarray
-    expected_return: np.ndarray
-    score: np.ndarray
-    projection_index: np.ndarray
+RemoteRetrieval = RetrievalArrays  # a case-base node's answer
 
 
 class CaseRetriever:

@@ -27,6 +27,8 @@ from typing import Protocol
 import numpy as np
 from numba import njit
 
+from l3_common.retrieval import RetrievalArrays
+
 
 class Retrieval(Protocol):
     """What a batched case query returns (l3_casebase.core.Retrieval or a service reply)."""
@@ -41,18 +43,6 @@ class Retrieval(Protocol):
 # ``retriever(states)`` reads each state through the job's Eq. 11 projections;
 # ``retriever(states, projections)`` through the (P, width) ones given
 Retriever = Callable[..., Retrieval]
-
-
-@dataclass(frozen=True)
-class RowRetrieval:
-    """The answers of per-trial retrievers to one batch, stacked in the batch's row order."""
-
-    found: np.ndarray
-    case_index: np.ndarray
-    action: np.ndarray
-    expected_return: np.ndarray
-    score: np.ndarray
-    projection_index: np.ndarray
 
 
 class HeuristicSource(Protocol):
@@ -173,9 +163,9 @@ class CaseHeuristic:
             raise ValueError(f"{len(states)} states for {len(rows)} trial rows")
         parts = [self.retriever[t](states[k : k + 1], *projections) for k, t in enumerate(rows)]
         if not parts:
-            return RowRetrieval(*(np.zeros(0, dtype=t) for t in (bool, np.int64, np.int64, float, float, np.int64)))
-        return RowRetrieval(*(np.concatenate([np.asarray(getattr(p, name)) for p in parts])
-                              for name in RowRetrieval.__dataclass_fields__))  # fmt: skip
+            return RetrievalArrays(*(np.zeros(0, dtype=t) for t in (bool, np.int64, np.int64, float, float, np.int64)))
+        return RetrievalArrays(*(np.concatenate([np.asarray(getattr(p, name)) for p in parts])
+                              for name in RetrievalArrays.__dataclass_fields__))  # fmt: skip
 
     def _masks(self, states: np.ndarray, rows: np.ndarray | None = None) -> tuple[np.ndarray, Retrieval]:
         found = self._retrieve(states, rows)
