@@ -54,6 +54,19 @@ def test_every_problem_is_its_own_line():
                                                                 "metrics.confidence"]  # fmt: skip
 
 
+def test_a_list_of_labels_runs_only_those_learners():
+    full = load_experiment("humanoid")
+    exp = checked_experiment(load_experiment("humanoid", command_line_overrides(
+        sets=["algorithms=[Q-learning, HAQL, L3-Q]", "target.restart_return=attempt"])))  # fmt: skip
+    assert exp.labels == ["Q-learning", "HAQL", "L3-Q"]
+    assert all(exp.settings["algorithms"][k] == full["algorithms"][k] for k in exp.labels)
+    assert exp.settings["target"]["restart_return"] == "attempt"
+    with pytest.raises(ValueError, match=r"'L3-Qq' is not a learner of the experiment \(did you mean 'L3-Q'\?\)"):
+        load_experiment("humanoid", command_line_overrides(sets=["algorithms=[Q-learning, L3-Qq]"]))
+    with pytest.raises(ValueError, match="must include the baseline 'Q-learning'"):
+        load_experiment("humanoid", command_line_overrides(sets=["algorithms=[L3-Q]"]))
+
+
 @pytest.mark.parametrize("how", ["file", "set"])
 def test_the_command_line_refuses_before_any_stage(how, tmp_path, capsys):
     runs = tmp_path / "runs"

@@ -30,7 +30,7 @@ def test_grid_expands_in_order_and_bad_keys_are_named(tmp_path):
     ]
     assert points[3].settings["target"]["learner"]["lambda"] == 0.95 and points[3].settings["seed"] == 2
     assert points[0].settings["trials"] == 2
-    with pytest.raises(ValueError, match="unknown algorithm"):
+    with pytest.raises(ValueError, match="is not a learner of the experiment"):
         load_sweep(sweep_file(tmp_path, {"algorithms": [["SARSA(λ)", "nope"]]}, "bad"))
     with pytest.raises(ValueError, match="non-empty lists"):
         load_sweep(sweep_file(tmp_path, {"seed": 3}, "bad2"))

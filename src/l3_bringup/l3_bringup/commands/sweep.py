@@ -35,7 +35,14 @@ from pathlib import Path
 import yaml
 
 from l3_bringup.experiments.errors import UsageError
-from l3_bringup.experiments.settings import Experiment, checked_experiment, config_path, load_experiment, set_dotted
+from l3_bringup.experiments.settings import (
+    Experiment,
+    checked_experiment,
+    config_path,
+    load_experiment,
+    select_learners,
+    set_dotted,
+)
 
 
 @dataclass(frozen=True)
@@ -55,12 +62,7 @@ class SweepPoint:
 
 def _set_dotted(settings: dict, key: str, value) -> None:
     if key == "algorithms" and isinstance(value, list):
-        unknown = [v for v in value if v not in settings["algorithms"]]
-        if unknown:
-            raise UsageError(f"sweep: unknown algorithm label(s) {unknown}; known: {list(settings['algorithms'])}")
-        settings["algorithms"] = {k: settings["algorithms"][k] for k in value}
-        if settings["baseline"] not in value:
-            raise UsageError(f"sweep: the algorithms {value} must include the baseline {settings['baseline']!r}")
+        settings["algorithms"] = select_learners(settings, value)["algorithms"]
         return
     set_dotted(settings, key, value)
 

@@ -206,7 +206,7 @@ SCHEMA = _section(
                     ]
                 },
             },
-            "the target learners, each under its label",
+            "the target learners, each under its label (`--set algorithms=[A, B]` runs only A and B)",
         ),
         "baseline": _doc({"type": ["string", "null"]}, "the no-transfer learner the metrics compare with"),
         "metrics": _section(

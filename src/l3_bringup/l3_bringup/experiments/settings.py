@@ -85,13 +85,35 @@ def command_line_overrides(*, trials: int | None = None, episodes: int | None = 
     return over
 
 
+def select_learners(settings: dict, labels: list) -> dict:
+    """``settings`` with only the learners ``labels`` of ``algorithms``, in that order (``--set
+    algorithms=[A, B]``, a sweep's ``algorithms`` axis); the baseline must be one of them."""
+    known = list(settings.get("algorithms") or {})
+    for label in labels:
+        if label not in known:
+            close = closest_name(label, known)
+            hint = f"did you mean {close!r}?" if close else f"learners: {known}"
+            raise UsageError(f"algorithms: {label!r} is not a learner of the experiment ({hint})")
+    baseline = settings.get("baseline")
+    if baseline is not None and baseline not in labels:
+        raise UsageError(f"algorithms: {list(labels)} must include the baseline {baseline!r} (or set baseline=null)")
+    out = copy.deepcopy(settings)
+    out["algorithms"] = {label: out["algorithms"][label] for label in labels}
+    return out
+
+
 def load_experiment(name: str, overrides: dict | None = None) -> dict:
+    """The resolved settings of config ``name`` (its ``base`` files first) with ``overrides`` over
+    them; an ``algorithms`` override that is a list of labels selects those learners."""
     path = config_path(name)
     data = yaml.safe_load(path.read_text()) or {}
     if "base" in data:
         base = load_experiment(str(path.parent / data.pop("base")))
         data = deep_merge(base, data)
-    return deep_merge(data, overrides or {})
+    overrides = dict(overrides or {})
+    chosen = overrides.pop("algorithms") if isinstance(overrides.get("algorithms"), list) else None
+    merged = deep_merge(data, overrides)
+    return merged if chosen is None else select_learners(merged, chosen)
 
 
 def tile_widths_from_bounds(stage: str, domain: str, options: dict, tile_coding: dict) -> dict:
