@@ -69,10 +69,20 @@ def test_reproduce_writes_into_the_runs_dir_it_is_given(tmp_path, monkeypatch):
     assert not (tmp_path / "runs").exists()
 
 
-def test_a_first_run_says_it_is_compiling(tmp_path):
-    """A cold numba cache makes the first episodes wait minutes with the bars at 0: the learning
-    commands say so first; once a kernel is cached (an .nbi index file), nothing is printed."""
-    from l3_bringup.cli import cold_cache_notice
+def test_a_first_run_says_it_is_compiling(tmp_path, monkeypatch, capsys):
+    """A cold numba cache makes the first episodes wait minutes with the bars at 0: the first
+    progress bar says so; once a kernel is cached (an .nbi index file), nothing is printed; a
+    run refused for its settings compiles nothing and says nothing about it."""
+    from l3_bringup import progress
+    from l3_bringup.progress import EpisodeProgress, cold_cache_notice
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "cold"))
+    monkeypatch.setattr(progress, "_TOLD", [])
+    assert main(["run", "--config", "demo", "--set", "trails=3", "--runs-dir", str(tmp_path / "runs")]) == 2
+    assert "compiling" not in capsys.readouterr().err
+    with EpisodeProgress("a", 2), EpisodeProgress("b", 2):
+        pass
+    assert capsys.readouterr().err.count("l3: compiling the learning kernels") == 1
 
     cache = tmp_path / "numba"
     notice = cold_cache_notice({"NUMBA_CACHE_DIR": str(cache)})

@@ -28,7 +28,6 @@ argument or setting (one line each: ``UsageError``, ``SettingsError``); 70 a bug
 from __future__ import annotations
 
 import argparse
-import os
 import signal
 import sys
 import traceback
@@ -357,17 +356,6 @@ STOPPED = "l3: stopped by {}; the run folder keeps what was recorded (its bags a
 LEARNING_COMMANDS = ("demo", "run", "reproduce", "sweep")
 
 
-def cold_cache_notice(environ: dict | None = None) -> str | None:
-    """The line a learning command prints when numba's on-disk cache (``NUMBA_CACHE_DIR``) holds
-    no compiled kernel yet: the first episodes then wait for the kernels to compile."""
-    environ = os.environ if environ is None else environ
-    cache = environ.get("NUMBA_CACHE_DIR")
-    if not cache or any(Path(cache).rglob("*.nbi")):
-        return None
-    return (f"l3: compiling the learning kernels (numba, once for this checkout: a few minutes on a first run, "
-            f"the progress bars wait meanwhile); cached in {cache}")  # fmt: skip
-
-
 def main(argv: list[str] | None = None) -> int:
     from l3_common.service import PeerUnavailable, RemoteError
 
@@ -384,9 +372,6 @@ def main(argv: list[str] | None = None) -> int:
         from l3_bringup.provenance import source_at_start
 
         source_at_start()  # the checkout this run starts from, whatever lands while it runs
-    notice = cold_cache_notice() if args.command in LEARNING_COMMANDS else None
-    if notice:
-        print(notice, file=sys.stderr, flush=True)
     try:
         return int(args.func(args) or 0)
     except RemoteError as exc:  # "<service>: <CODE>: <message>"
