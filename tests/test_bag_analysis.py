@@ -12,6 +12,7 @@ import time
 import numpy as np
 import pytest
 import yaml
+from layout_panels import layout_panels
 
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
@@ -317,20 +318,7 @@ def test_every_plot_series_of_the_demo_layout_reads_x_and_y_from_its_bag(demo_ru
 
     from l3_bringup.recording.recorder import l3_typestore
 
-    layout = json.loads((demo_run / "foxglove_layout.json").read_text())
-    panels = []
-
-    def walk(node):
-        if isinstance(node, dict):
-            if node.get("type") == "panel":
-                panels.append(node)
-            for v in node.values():
-                walk(v)
-        elif isinstance(node, list):
-            for v in node:
-                walk(v)
-
-    walk(layout)
+    panels = layout_panels(json.loads((demo_run / "foxglove_layout.json").read_text()))
     series = [s for p in panels if p["panelType"] == "Plot" for s in p["config"]["paths"]]
     topics = {SERIES_PATH.match(s[k])["topic"] for s in series for k in ("value", "xValuePath")}
     messages: dict[str, list] = {}

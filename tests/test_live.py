@@ -11,6 +11,7 @@ import threading
 
 import numpy as np
 import pytest
+from layout_panels import layout_panels
 
 pytest.importorskip("foxglove")
 websockets = pytest.importorskip("websockets")
@@ -120,19 +121,7 @@ def test_the_live_layout_gives_each_learner_its_scene_panel_and_its_own_x_values
     at the same places), and every plot series reads its x (the episode) from its own topic."""
     from l3_bringup.reports.layout import live_layout
 
-    layout = json.loads(live_layout(["source", "Q-learning", "L3-Q"]))
-    panels = []
-
-    def walk(node):
-        if isinstance(node, dict):
-            panels.append(node) if node.get("type") == "panel" else None
-            for v in node.values():
-                walk(v)
-        elif isinstance(node, list):
-            for v in node:
-                walk(v)
-
-    walk(layout)
+    panels = layout_panels(json.loads(live_layout(["source", "Q-learning", "L3-Q"])))
     scenes = [list(p["config"]["topics"]) for p in panels if p["panelType"] == "ThreeDee"]
     assert scenes == [["/live/source/scene"], ["/live/q_learning/scene"], ["/live/l3_q/scene"]]
     series = [s for p in panels if p["panelType"] == "Plot" for s in p["config"]["paths"]]
