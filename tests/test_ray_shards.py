@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import os
 import signal
+import subprocess
 import threading
 import time
 from pathlib import Path
@@ -192,6 +193,35 @@ def test_a_cluster_that_loses_every_worker_fails_clearly_and_resume_finishes_the
     assert len(list(target.rglob("*+*.npz"))) == 2 * len(exp.labels)  # the plan's split, not the 3 CPUs'
     assert got.execution["resumed_shards"] >= len(kept) and got.execution["shards_per_job"] == 2
     assert_same_run(exp, got, local_run("mountain_car", overrides))
+
+
+def test_workers_at_another_commit_are_refused_before_any_shard(cluster, tmp_path):
+    """Workers whose checkout is at another commit than the driver's (here their git reads another
+    repository: GIT_DIR in the job's runtime environment) are refused at connect, in one line
+    naming both commits, and no shard runs."""
+    from l3_bringup.provenance import source_at_start
+
+    other = tmp_path / "other"
+    git = ["git", "-C", str(other), "-c", "user.name=t", "-c", "user.email=t@example.org"]
+    subprocess.run(["git", "init", "-q", str(other)], check=True)
+    subprocess.run([*git, "commit", "-q", "--allow-empty", "-m", "another commit"], check=True)
+    theirs = subprocess.run([*git, "rev-parse", "HEAD"], check=True, capture_output=True, text=True).stdout.strip()
+    ours = source_at_start()[0]
+    assert len(ours) == 40 and ours != theirs  # (the suite runs from a git checkout)
+    exp = experiment("mountain_car", MOUNTAIN_CAR)
+    run_dir = start_run_dir(exp, "other-commit", tmp_path)
+    ray.shutdown()
+    ray.init(address=cluster.address, include_dashboard=False, log_to_driver=False,
+             runtime_env={"env_vars": {"GIT_DIR": str(other / ".git")}})  # fmt: skip
+    try:
+        with pytest.raises(ClusterRunError) as failure:
+            run_on_ray(exp, RayCluster(cluster.address), run_dir, progress=False)
+    finally:
+        ray.shutdown()
+        ray.init(address=cluster.address, include_dashboard=False, log_to_driver=False)
+    said = str(failure.value)
+    assert f"runs commit {theirs[:12]}, this driver {ours[:12]}" in said and "\n" not in said
+    assert not list((run_dir / "shards").rglob("*.npz"))
 
 
 def test_l3_run_on_ray_writes_the_local_runs_metrics_and_bag(cluster, tmp_path, monkeypatch):

@@ -18,7 +18,9 @@ failed, Ctrl-C) raises ``ClusterRunError`` naming what is kept, and
 ``run_on_ray(..., resume=True)`` on the same run folder runs only the missing shards. The run's
 plan (``shards/plan.json``: shards per job and the commit it started from) is written before
 the first shard: a resumed run splits as the plan says, whatever the cluster's size now, and
-refuses another ``--shards`` or another checkout in one line.
+refuses another ``--shards`` or another checkout in one line. At connect, every node with CPUs
+reports the commit its workers import (``check_worker_commits``): a node at another commit is
+refused in one line before any shard runs.
 """
 
 from __future__ import annotations
@@ -78,6 +80,42 @@ def connect(cluster: RayCluster):
     if not ray.is_initialized():
         ray.init(address=cluster.address, include_dashboard=False, log_to_driver=False)
     return ray
+
+
+def worker_source() -> tuple[str, bool | None]:
+    """The commit and dirty state of the l3 checkout this process imports (a Ray task's answer)."""
+    from l3_bringup.provenance import git_commit, git_dirty
+
+    return git_commit(), git_dirty()
+
+
+def check_worker_commits(ray, timeout_s: float = 120.0) -> None:
+    """Every alive node with CPUs runs the driver's code: a zero-CPU task pinned to each node
+    answers ``worker_source`` there; a node at another commit, or whose tracked files differ
+    where the driver's do not (or the other way), raises ``ClusterRunError`` in one line before
+    any shard is submitted. A side outside a git checkout (commit ``unknown``) cannot be
+    compared and is let through; two checkouts that both have local changes are taken as equal."""
+    from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
+
+    driver = source_at_start()
+    task = ray.remote(num_cpus=0, max_retries=0)(worker_source)
+    nodes = [n for n in ray.nodes() if n.get("Alive") and n.get("Resources", {}).get("CPU", 0) > 0]
+    refs = [task.options(scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False)).remote()
+            for n in nodes]  # fmt: skip
+    try:
+        answers = ray.get(refs, timeout=timeout_s)
+    except ray.exceptions.RayError as exc:
+        lines = str(exc).strip().splitlines()
+        raise ClusterRunError(f"asking the workers for their commit failed: {type(exc).__name__}: "
+                              f"{lines[-1] if lines else exc}") from exc  # fmt: skip
+    for node, (commit, dirty) in zip(nodes, answers, strict=True):
+        if "unknown" in (commit, driver[0]) or (commit, dirty) == driver:
+            continue
+        where = node.get("NodeManagerAddress", node["NodeID"][:12])
+        theirs = commit[:12] + (" with local changes" if dirty else "")
+        ours = driver[0][:12] + (" with local changes" if driver[1] else "")
+        raise ClusterRunError(f"the worker node at {where} runs commit {theirs}, this driver {ours}: check out "
+                              f"one commit on every node (and rebuild) before running")  # fmt: skip
 
 
 def _ticks(total: int) -> list[int]:
@@ -289,6 +327,7 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
                               "another folder")  # fmt: skip
     planned = resumed_plan(store.root, cluster) if resume else None
     ray = connect(cluster)
+    check_worker_commits(ray)
     driver = _Driver(ray, cluster, store, progress, per_job=None if planned is None else planned["shards_per_job"])
     if planned is None:
         write_plan(store.root, driver.per_job)
