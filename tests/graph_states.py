@@ -1,0 +1,358 @@
+"""A stateful property test of the live node graph (issue 37): hypothesis' ``RuleBasedStateMachine``.
+
+Rules lease, reset, step and release the source simulator, build, insert, query, describe,
+export and import case bases, map target actions, cancel a RunJob goal of the agent (which then
+runs the next one to its end), and kill the case-base node (SIGKILL, then started again on the
+same database), in generated orders with generated payloads, valid ones
+and broken ones. ``GraphModel`` is what the graph must hold by then — who holds the lease, the
+simulator's domain and trial count, every stored case base's size, every exported file — and
+each rule checks the answer against it (OK exactly where the model says the request is valid,
+the documented refusal where it says not); after every rule, every node process is alive.
+Every answer is a documented Status code (never INTERNAL, never none: a hang raises).
+
+The payloads are drawn mostly valid for the model's current state (the lease holder steps with
+one in-range action per trial), so most ``step`` and ``map`` requests get past their
+preconditions and reach the code behind them; the tally counts how many did.
+
+    python tests/graph_states.py --requests 10000    # the long run: that many requests per service
+
+``tests/test_graph_states.py`` runs a short seed-fixed slice in the suite.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
+
+from l3_casebase.core import required_samples
+from l3_msgs.msg import Case, Status
+
+DOCUMENTED = {0, 1, 2, 3, 4}  # OK, INVALID_ARGUMENT, NOT_FOUND, FAILED_PRECONDITION, UNAVAILABLE
+OWNERS = ("alice", "bob")
+DOMAINS = {"mountain_car_2d": (2, 3), "mountain_car_3d": (4, 5)}  # name: (dimension, actions)
+CASE_NAMES = ("cb1", "cb2", "cb3")
+FILES = ("out/a.csv", "out/b.json", "../outside.csv", "/etc/l3.csv")
+TARGET_ACTIONS = ("neutral", "west", "east", "south", "north")  # the 3D car's, the mapper's target
+CB_FIELDS = {"source_domain": "mountain_car_2d", "state_names": ["x", "x_dot"],
+             "action_names": ["left", "neutral", "right"]}  # fmt: skip
+
+
+@dataclass
+class GraphModel:
+    """What the graph holds, as the requests so far must have left it."""
+
+    holder: str | None = None
+    domain: str = "mountain_car_2d"
+    trials: int = 1
+    cases: dict[str, int] = field(default_factory=dict)  # stored case base -> its number of cases
+    files: dict[str, int] = field(default_factory=dict)  # exported file -> its number of cases
+    tally: dict[str, dict[str, int]] = field(default_factory=dict)  # service -> {"ok": n, "refused": m}
+
+    def count(self, service: str, code: int) -> None:
+        entry = self.tally.setdefault(service, {"ok": 0, "refused": 0})
+        entry["ok" if code == Status.OK else "refused"] += 1
+
+
+class GraphRig:
+    """The running graph the machine talks to: its processes, a caller, the model."""
+
+    def __init__(self, graph, client, ns: str):
+        self.graph, self.client, self.ns = graph, client, ns
+        self.model = GraphModel()
+
+    def call(self, srv, sub: str, request):
+        """The answer of ``/<ns>/<sub>`` to ``request`` (a documented code, counted)."""
+        response = self.client.caller.call(srv, f"/{self.ns}/{sub}", request, check=False, timeout_s=30.0)
+        code = response.status.code
+        assert code in DOCUMENTED, f"{sub}: {code} {response.status.message}"
+        self.model.count(sub, code)
+        return response
+
+    def restart(self, index: int) -> None:
+        """SIGKILL node process ``index`` and start it again with the same arguments and log."""
+        proc = self.graph.processes[index]
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        log = self.graph.logs[index]
+        self.graph.processes[index] = subprocess.Popen(proc.args, stdout=log, stderr=subprocess.STDOUT,
+                                                       start_new_session=True)  # fmt: skip
+        self.client.wait_for_graph(timeout_s=60)
+        from l3_common.service import PeerUnavailable
+        from l3_msgs.srv import DescribeCaseBase
+
+        deadline = time.monotonic() + 60  # (a request sent before the new server matched is lost: ask again)
+        while True:
+            try:
+                self.client.caller.call(DescribeCaseBase, f"/{self.ns}/casebase/describe", DescribeCaseBase.Request(),
+                                        check=False, timeout_s=2.0)  # fmt: skip
+                return
+            except PeerUnavailable:
+                if time.monotonic() > deadline:
+                    raise
+
+
+def machine(rig: GraphRig):
+    """The state machine class over ``rig`` (the graph and its model outlive each example)."""
+    from l3_msgs.srv import (
+        BuildCaseBase,
+        CaseBaseFile,
+        DescribeCaseBase,
+        InsertCases,
+        MapAction,
+        QueryCases,
+        ReleaseDomain,
+        ResetDomain,
+        StepDomain,
+    )
+
+    m = rig.model
+
+    def owner_of(who: str) -> str:
+        return (m.holder or OWNERS[0]) if who == "holder" else who
+
+    class GraphMachine(RuleBasedStateMachine):
+        def __init__(self):
+            super().__init__()
+            self.killed = False  # one kill per generated sequence at most (a restart takes seconds)
+            self.cancelled = False  # and one cancelled job
+
+        @rule(who=st.sampled_from(["holder", "holder", *OWNERS]),
+              domain=st.sampled_from([*DOMAINS, "", "no_such_domain"]),
+              trials=st.one_of(st.integers(0, 4), st.just(2**32 - 1)), seed=st.integers(-2, 3))  # fmt: skip
+        def reset(self, who, domain, trials, seed):
+            owner = owner_of(who)
+            answer = rig.call(ResetDomain, "source/reset", ResetDomain.Request(
+                owner=owner, domain=domain, num_trials=trials, reseed=seed != 0, seed=seed))  # fmt: skip
+            if m.holder not in (None, owner):
+                assert answer.status.code == Status.FAILED_PRECONDITION, answer.status.message
+                return
+            m.holder = owner  # (the lease is taken before the request's settings are checked)
+            valid = domain in (*DOMAINS, "") and trials <= 4 and seed >= 0
+            assert (answer.status.code == Status.OK) == valid, (domain, trials, seed, answer.status.message)
+            if valid:
+                m.domain, m.trials = domain or m.domain, trials or m.trials
+                dim, _ = DOMAINS[m.domain]
+                assert (answer.domain, answer.num_trials, len(answer.states)) == (m.domain, m.trials, m.trials * dim)
+
+        @rule(who=st.sampled_from(["holder", "holder", "holder", *OWNERS]),
+              kind=st.sampled_from(["valid", "valid", "valid", "short", "out_of_range"]), data=st.data())  # fmt: skip
+        def step(self, who, kind, data):
+            owner = owner_of(who)
+            dim, actions = DOMAINS[m.domain]
+            chosen = data.draw(st.lists(st.integers(-1, actions - 1), min_size=m.trials, max_size=m.trials))
+            if kind == "short":
+                chosen = chosen[:-1]
+            elif kind == "out_of_range":
+                chosen[data.draw(st.integers(0, m.trials - 1))] = data.draw(st.sampled_from([actions, -2, 2**31 - 1]))
+            answer = rig.call(StepDomain, "source/step", StepDomain.Request(owner=owner, actions=chosen))
+            if m.holder is not None and owner != m.holder:
+                assert answer.status.code == Status.FAILED_PRECONDITION, answer.status.message
+            elif kind == "valid":
+                assert answer.status.code == Status.OK, answer.status.message
+                assert (len(answer.states), len(answer.rewards)) == (m.trials * dim, m.trials)
+            else:
+                assert answer.status.code == Status.INVALID_ARGUMENT, (kind, chosen, answer.status.message)
+
+        @rule(who=st.sampled_from(["holder", *OWNERS]))
+        def release(self, who):
+            owner = owner_of(who)
+            answer = rig.call(ReleaseDomain, "source/release", ReleaseDomain.Request(owner=owner))
+            if m.holder not in (None, owner):
+                assert answer.status.code == Status.FAILED_PRECONDITION, answer.status.message
+            else:
+                assert answer.status.code == Status.OK, answer.status.message
+                m.holder = None
+
+        @rule(name=st.sampled_from(CASE_NAMES), construction=st.sampled_from(["argmax", "argmin", "non_worst"]),
+              num_cases=st.integers(1, 6), broken=st.sampled_from([None, None, "values", "tied", "dimension"]),
+              seed=st.integers(0, 3))  # fmt: skip
+        def build(self, name, construction, num_cases, broken, seed):
+            rng = np.random.default_rng(seed)
+            rows = required_samples(construction, num_cases)
+            states = rng.uniform(-1, 1, (rows, 2))
+            values = rng.permuted(np.tile(np.arange(3.0), (rows, 1)), axis=1)  # three different values a row
+            if broken == "tied":
+                values[:] = 1.0  # no state with a best or worst action: no case can be built
+            request = BuildCaseBase.Request(
+                name=name, construction=construction, num_cases=num_cases, seed=seed, dimension=2,
+                sample_states=states.ravel().tolist(), sample_values=values.ravel().tolist(), overwrite=True,
+                **CB_FIELDS)  # fmt: skip
+            if broken == "values":
+                request.sample_values = request.sample_values[:-1]
+            elif broken == "dimension":
+                request.dimension = 3
+            answer = rig.call(BuildCaseBase, "casebase/build", request)
+            assert (answer.status.code == Status.OK) == (broken is None), (broken, answer.status.message)
+            if broken is None:
+                assert answer.info.num_cases == num_cases
+                m.cases[name] = num_cases
+
+        @rule(name=st.sampled_from(CASE_NAMES), k=st.integers(0, 4), broken=st.sampled_from([None, None, "length"]))
+        def insert(self, name, k, broken):
+            cases = [Case(problem=[0.1 * j, 0.0], action=j % 3, expected_return=-float(j)) for j in range(k)]
+            if broken == "length":
+                cases.append(Case(problem=[0.1, 0.2, 0.3], action=0, expected_return=0.0))
+            answer = rig.call(InsertCases, "casebase/insert", InsertCases.Request(name=name, cases=cases, **CB_FIELDS))
+            assert (answer.status.code == Status.OK) == (broken is None), answer.status.message
+            if broken is None:
+                m.cases[name] = m.cases.get(name, 0) + k
+                assert answer.num_cases == m.cases[name]
+
+        @rule(name=st.sampled_from(CASE_NAMES), n=st.integers(0, 5))
+        def query(self, name, n):
+            problems = np.random.default_rng(n).uniform(-1, 1, (n, 2)).ravel().tolist()
+            answer = rig.call(QueryCases, "casebase/query", QueryCases.Request(name=name, dimension=2,
+                                                                                 problems=problems))  # fmt: skip
+            assert (answer.status.code == Status.OK) == (name in m.cases), answer.status.message
+            if name in m.cases:
+                assert len(answer.action) == n
+                assert all(0 <= i < m.cases[name] for i in answer.case_index if i >= 0)
+
+        @rule(name=st.sampled_from(CASE_NAMES), path=st.sampled_from(FILES))
+        def export(self, name, path):
+            answer = rig.call(CaseBaseFile, "casebase/export", CaseBaseFile.Request(name=name, path=path,
+                                                                                      overwrite=True))  # fmt: skip
+            valid = name in m.cases and path.startswith("out/")
+            assert (answer.status.code == Status.OK) == valid, (name, path, answer.status.message)
+            if valid:
+                m.files[path] = m.cases[name]
+
+        @rule(name=st.sampled_from(CASE_NAMES), path=st.sampled_from(FILES))
+        def import_(self, name, path):
+            answer = rig.call(CaseBaseFile, "casebase/import", CaseBaseFile.Request(name=name, path=path,
+                                                                                      overwrite=True))  # fmt: skip
+            assert (answer.status.code == Status.OK) == (path in m.files), (name, path, answer.status.message)
+            if path in m.files:
+                m.cases[name] = m.files[path]
+                assert answer.num_cases == m.files[path]
+
+        @rule(action=st.sampled_from([*TARGET_ACTIONS, *TARGET_ACTIONS, "", "up", "x" * 300]))
+        def map(self, action):
+            answer = rig.call(MapAction, "mapper/map", MapAction.Request(target_action=action))
+            assert (answer.status.code == Status.OK) == (action in TARGET_ACTIONS), answer.status.message
+
+        @precondition(lambda self: not self.killed)
+        @rule()
+        def kill_casebase(self):
+            self.killed = True
+            rig.restart(CASEBASE)
+            self.every_case_base_is_there()
+
+        @precondition(lambda self: not self.cancelled)
+        @rule(wait_s=st.sampled_from([0.0, 0.05, 0.3]))
+        def cancel_job(self, wait_s):
+            """A RunJob goal cancelled after ``wait_s``: it ends cancelled (or done, if it was
+            quicker), and the agent then runs the next goal to its end."""
+            self.cancelled = True
+            pending = rig.client.start_job(JOB_EXPERIMENT.name, "target", CANCELLED_JOB)
+            time.sleep(wait_s)
+            pending.cancel()
+            result = pending.result(check=False)
+            assert result.state in ("cancelled", "done") and result.status.code in DOCUMENTED, result.state
+            assert rig.client.run_job(JOB_EXPERIMENT.name, "target", NEXT_JOB)["curves"]
+
+        @rule()
+        def describe(self):
+            self.every_case_base_is_there()
+
+        def every_case_base_is_there(self) -> None:
+            answer = rig.call(DescribeCaseBase, "casebase/describe", DescribeCaseBase.Request())
+            assert answer.status.code == Status.OK, answer.status.message
+            assert {i.name: i.num_cases for i in answer.case_bases} == m.cases
+
+        @invariant()
+        def every_node_is_alive(self):
+            dead = [p.args[0] for p in rig.graph.processes if p.poll() is not None]
+            assert not dead, f"dead: {dead}"
+
+    return GraphMachine
+
+
+def _jobs():
+    """Plain SARSA(λ) on the 3D car (the agent's target simulator): one job to cancel, one to finish."""
+    from dataclasses import replace
+
+    from l3_bringup.experiments.settings import Experiment, load_experiment
+
+    small = {"trials": 2, "target": {"episodes": 30, "domain_options": {"max_steps": 300}}}
+    exp = Experiment(load_experiment("demo", small))
+    job = exp.target_job("SARSA(λ)")
+    return exp, job, replace(job, episodes=1)
+
+
+JOB_EXPERIMENT, CANCELLED_JOB, NEXT_JOB = _jobs()
+CASEBASE = 2  # the case-base node's index in graph.NODES (sim source, sim target, casebase, mapper, agent)
+GRAPH_PARAMETERS = {"source": {"lease_timeout_s": 3600.0}}
+
+
+def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=None) -> GraphModel:
+    """Launch a graph under ``/ns`` (its data in ``tmp``), learn a mapping, bring the source
+    simulator to the model's start (the 2D car, one trial, no lease), run ``examples`` generated
+    rule sequences of up to ``steps`` rules each (``derandomize``: the same ones on every run);
+    the model at the end."""
+    from pathlib import Path
+
+    from hypothesis import HealthCheck, settings
+    from hypothesis.stateful import run_state_machine_as_test
+
+    from l3_bringup.experiments.graph import NODES, GraphClient, launch_graph
+    from l3_msgs.srv import ReleaseDomain, ResetDomain
+
+    assert NODES[CASEBASE][2] == "casebase"
+    tmp = Path(tmp)
+    parameters = {**GRAPH_PARAMETERS, "casebase": {"data_directory": str(tmp / "data"),
+                                                   "database": str(tmp / "cases.sqlite")}}  # fmt: skip
+    graph = launch_graph(ns, tmp / "logs", parameters=parameters)
+    client = GraphClient(ns, context=context, timeout_s=30)
+    try:
+        client.wait_for_graph(timeout_s=60)
+        client.learn_mapping({"iterations": 100_000, "parallel": 5000}, "mountain_car_2d", "mountain_car_3d", 0)
+        rig = GraphRig(graph, client, ns)
+        start = rig.call(ResetDomain, "source/reset", ResetDomain.Request(owner="setup", domain="mountain_car_2d",
+                                                                           num_trials=1))  # fmt: skip
+        assert start.status.code == Status.OK and rig.call(ReleaseDomain, "source/release", ReleaseDomain.Request(
+            owner="setup")).status.code == Status.OK  # fmt: skip
+        rig.model.tally.clear()
+        run_state_machine_as_test(machine(rig), settings=settings(
+            max_examples=examples, stateful_step_count=steps, deadline=None, database=None,
+            derandomize=derandomize, suppress_health_check=list(HealthCheck)))  # fmt: skip
+        return rig.model
+    finally:
+        client.destroy()
+        graph.stop()
+
+
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+    import tempfile
+    import time
+
+    import rclpy
+
+    parser = argparse.ArgumentParser(description="the stateful test of the node graph, long")
+    parser.add_argument("--requests", type=int, default=10_000, help="about this many requests per service")
+    args = parser.parse_args(argv)
+    rclpy.init()
+    started = time.monotonic()
+    rules, steps = 12, 200  # a sequence of n rules sends about n / rules requests to each service
+    with tempfile.TemporaryDirectory() as tmp:
+        model = run("gs", tmp, examples=max(1, args.requests * rules // steps), steps=steps, derandomize=False)
+    rclpy.try_shutdown()
+    print(f"{sum(sum(t.values()) for t in model.tally.values())} requests in {time.monotonic() - started:.0f} s; "
+          "every answer documented, every node alive, every case base as the model says")  # fmt: skip
+    print("| service | answered OK (past every precondition) | refused |\n|---|---|---|")
+    for service, t in sorted(model.tally.items()):
+        print(f"| `{service}` | {t['ok']} ({t['ok'] / max(1, t['ok'] + t['refused']):.0%}) | {t['refused']} |")
+    return 0
+
+
+if __name__ == "__main__":
+    import sys
+
+    sys.exit(main())
