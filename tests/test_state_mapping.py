@@ -1,0 +1,101 @@
+"""The state mapping learned by regression scoring (l3_mapper/core/state_mapping.py): on toy
+tasks whose dynamics are written out here the projections, each action's projection and the
+action maps are the ones read off by hand; on the 3D car it recovers the hand mapping of
+mountain_car.yaml, on CartPole -> CartPole the identity; rollouts keep the state a step
+reached before the restart."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from l3_mapper.core.state_mapping import learn_state_mapping, rollout_transitions
+
+PUSH = 0.05
+
+
+class Box:
+    """A task with one-step dynamics ``s' = 0.9 s + PUSH * push[a]`` (per variable) on [-1, 1]^d."""
+
+    def __init__(self, push: list[list[float]], names: list[str]):
+        self.push = np.asarray(push, dtype=np.float64)
+        d = self.push.shape[1]
+        self.state_names, self.action_names = [f"s{k}" for k in range(d)], names
+        self.state_low, self.state_high = -np.ones(d), np.ones(d)
+
+    def transitions(self, states, actions):
+        return 0.9 * states + PUSH * self.push[actions]
+
+
+# the 2D car's three actions on one axis; the 3D car's five on two (neutral, west, east, south, north)
+LINE = Box([[-1.0], [0.0], [1.0]], ["left", "neutral", "right"])
+PLANE = Box([[0, 0], [-1, 0], [1, 0], [0, -1], [0, 1]], ["neutral", "west", "east", "south", "north"])
+
+
+def test_a_plane_read_as_two_lines():
+    """Each axis of the plane behaves as the line: both are projections; west/east move the first
+    and map to left/right there, south/north the second, neutral neither (maps to neutral)."""
+    m = learn_state_mapping(LINE, PLANE, count=3000, degree=1, seed=0)
+    assert sorted(m.projections) == [(0,), (1,)]
+    axis = {p: j for j, p in enumerate(m.projections)}
+    assert m.action_projection == [-1, axis[(0,)], axis[(0,)], axis[(1,)], axis[(1,)]]
+    assert m.action_maps[axis[(0,)]].tolist() == [1, 0, 2, 1, 1]
+    assert m.action_maps[axis[(1,)]].tolist() == [1, 1, 1, 0, 2]
+    assert (m.target_transitions, m.source_transitions) == (3000, 3000)
+
+
+def test_a_swapped_task_is_read_through_the_swap():
+    """A target whose variables are the source's in the other order (and its actions reversed)
+    is read through that permutation, and each action maps to the one that pushes the same way."""
+    source = Box([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]], ["a", "b", "rest"])
+    source.transitions = lambda s, a: np.column_stack([0.5 * s[:, 0], -0.3 * s[:, 1]]) + PUSH * source.push[a]
+    target = Box([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], ["rest", "b", "a"])
+    target.transitions = lambda s, a: np.column_stack([-0.3 * s[:, 0], 0.5 * s[:, 1]]) + PUSH * target.push[a]
+    m = learn_state_mapping(source, target, count=3000, degree=1, seed=1)
+    assert m.projections == [(1, 0)]
+    assert m.action_maps.tolist() == [[2, 1, 0]] and m.action_projection == [-1, 0, 0]
+
+
+def test_a_rollout_keeps_the_state_a_step_reached_before_the_restart():
+    """A counter that restarts at 3: every transition is (s, a, s + a), the reached 3 included,
+    never the restart's 0 as a next state of 2 + 1."""
+
+    class Counter:
+        num_trials, action_names, state_names = 2, ["stay", "up"], ["n"]
+
+        def reset(self, seed):
+            self.n = np.zeros((2, 1))
+            return SimpleNamespace(states=self.n.copy())
+
+        def step(self, actions):
+            reached = self.n + actions[:, None]
+            self.n = np.where(reached >= 3, 0.0, reached)
+            return SimpleNamespace(states=self.n.copy(), final_states=reached)
+
+    data = rollout_transitions(Counter(), 40, seed=3)
+    assert len(data.actions) == 40
+    assert np.array_equal(data.next_states[:, 0], data.states[:, 0] + data.actions)
+    assert (data.next_states == 3).any() and (data.states < 3).all()
+
+
+def test_the_3d_car_is_read_as_two_2d_cars():
+    from l3_sim.core import make_domain
+
+    for seed in range(3):
+        m = learn_state_mapping(make_domain("mountain_car_2d", 4, seed), make_domain("mountain_car_3d", 4, seed),
+                                count=10_000, seed=seed)  # fmt: skip
+        assert sorted(m.projections) == [(0, 1), (2, 3)]
+        by_action = [None if j < 0 else m.projections[j] for j in m.action_projection]
+        assert by_action == [None, (0, 1), (0, 1), (2, 3), (2, 3)]  # mountain_car.yaml's action_projection
+
+
+def test_cartpole_read_as_itself():
+    pytest.importorskip("gymnasium")
+    from l3_sim.core import make_domain
+
+    box = {"state_low": [-2.4, -3.0, -0.21, -3.5], "state_high": [2.4, 3.0, 0.21, 3.5]}
+    m = learn_state_mapping(make_domain("gym:CartPole-v1", 8, 0, **box), make_domain("gym:CartPole-v1", 8, 0, **box),
+                            count=10_000, seed=0)  # fmt: skip
+    assert m.projections == [(0, 1, 2, 3)] and m.action_maps.tolist() == [[0, 1]] and m.action_projection == [0, 0]
