@@ -17,7 +17,11 @@ PUSH = 0.05
 
 
 class Box:
-    """A task with one-step dynamics ``s' = 0.9 s + PUSH * push[a]`` (per variable) on [-1, 1]^d."""
+    """A lockstep task of 8 copies with one-step dynamics ``s' = 0.9 s + PUSH * push[a]`` (per
+    variable) on [-1, 1]^d, every step a restart to a uniform state (so the rollout's states
+    cover the box)."""
+
+    num_trials = 8
 
     def __init__(self, push: list[list[float]], names: list[str]):
         self.push = np.asarray(push, dtype=np.float64)
@@ -27,6 +31,19 @@ class Box:
 
     def transitions(self, states, actions):
         return 0.9 * states + PUSH * self.push[actions]
+
+    def _draw(self):
+        return self.rng.uniform(-1, 1, (self.num_trials, len(self.state_names)))
+
+    def reset(self, seed):
+        self.rng = np.random.default_rng(seed)
+        self.states = self._draw()
+        return SimpleNamespace(states=self.states)
+
+    def step(self, actions):
+        reached = self.transitions(self.states, actions)
+        self.states = self._draw()
+        return SimpleNamespace(states=self.states, final_states=reached)
 
 
 # the 2D car's three actions on one axis; the 3D car's five on two (neutral, west, east, south, north)
@@ -50,9 +67,9 @@ def test_a_swapped_task_is_read_through_the_swap():
     """A target whose variables are the source's in the other order (and its actions reversed)
     is read through that permutation, and each action maps to the one that pushes the same way."""
     source = Box([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]], ["a", "b", "rest"])
-    source.transitions = lambda s, a: np.column_stack([0.5 * s[:, 0], -0.3 * s[:, 1]]) + PUSH * source.push[a]
+    source.transitions = lambda s, a: s * [0.5, -0.3] + PUSH * source.push[a]
     target = Box([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]], ["rest", "b", "a"])
-    target.transitions = lambda s, a: np.column_stack([-0.3 * s[:, 0], 0.5 * s[:, 1]]) + PUSH * target.push[a]
+    target.transitions = lambda s, a: s * [-0.3, 0.5] + PUSH * target.push[a]
     m = learn_state_mapping(source, target, count=3000, degree=1, seed=1)
     assert m.projections == [(1, 0)]
     assert m.action_maps.tolist() == [[2, 1, 0]] and m.action_projection == [-1, 0, 0]
@@ -84,7 +101,7 @@ def test_the_3d_car_is_read_as_two_2d_cars():
     from l3_sim.core import make_domain
 
     for seed in range(3):
-        m = learn_state_mapping(make_domain("mountain_car_2d", 4, seed), make_domain("mountain_car_3d", 4, seed),
+        m = learn_state_mapping(make_domain("mountain_car_2d", 16, seed), make_domain("mountain_car_3d", 16, seed),
                                 count=10_000, seed=seed)  # fmt: skip
         assert sorted(m.projections) == [(0, 1), (2, 3)]
         by_action = [None if j < 0 else m.projections[j] for j in m.action_projection]

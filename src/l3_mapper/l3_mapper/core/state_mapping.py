@@ -6,9 +6,9 @@ source state (Eq. 11's projections) and which target actions may follow a retrie
 given by hand. ``learn_state_mapping`` chooses both by **regression scoring** (the scoring of
 MASTER, Taylor, Kuhlmann & Stone, AAMAS 2008, in ``regression``):
 
-1. one-step transitions of each task: states uniform over the box where the domain has a
-   one-step model (``transitions``), else along episodes of uniformly random actions from the
-   domain's own starts (``rollout_transitions``: any lockstep domain, gymnasium's included);
+1. one-step transitions of each task along episodes of uniformly random actions from the
+   domain's own starts (``rollout_transitions``: any lockstep domain, in process or a
+   simulator node through its services, gymnasium's included);
 2. the source's one-step model ``s' ~ C f(s) + g_b`` by least squares (``TransitionModel``),
    and ``E[m, a, b]``, its error on the projected target transitions of every candidate
    projection ``m``, target action ``a`` and source action ``b`` (``mapping_errors``);
@@ -47,7 +47,6 @@ from l3_mapper.core.regression import (
     candidate_projections,
     mapping_errors,
     master_mapping,
-    sample_transitions,
 )
 
 STILL = 0.5  # a target action moving a projection less than this share of the strongest one does not move it
@@ -97,13 +96,6 @@ def rollout_transitions(domain, count: int, seed: int) -> Transitions:
     return Transitions(s, a.astype(np.int64), s2)
 
 
-def domain_transitions(domain, count: int, seed: int) -> Transitions:
-    """Uniform over the box where ``domain`` has a one-step model, else ``rollout_transitions``."""
-    if callable(getattr(domain, "transitions", None)):
-        return sample_transitions(domain, count, seed)
-    return rollout_transitions(domain, count, seed)
-
-
 def action_effects(model: TransitionModel) -> np.ndarray:
     """Each action's offset from the median of its task's actions, per variable, (A, d) (step 4)."""
     return model.action_offsets - np.median(model.action_offsets, axis=0, keepdims=True)
@@ -140,13 +132,14 @@ def _scale(domain, data: Transitions) -> np.ndarray:
     return np.where(np.isfinite(scale) & (scale > 0), scale, spread)
 
 
-def learn_state_mapping(source, target, count: int = 2000, degree: int = 5, seed: int = 0) -> StateMapping:
+def learn_state_mapping(source, target, count: int = 10_000, degree: int = 5, seed: int = 0) -> StateMapping:
     """The state mapping target -> source by regression scoring (module docstring): ``source``
-    and ``target`` are lockstep domains (``state_low``/``state_high`` bounded where their
-    transitions are drawn over the box), ``count`` transitions of each, the source model of
-    polynomial ``degree``; deterministic in ``seed``."""
-    src = domain_transitions(source, count, seed)
-    tgt = domain_transitions(target, count, seed + 1)
+    and ``target`` are lockstep domains, ``count`` transitions of each, the models of polynomial
+    ``degree``; deterministic in ``seed``. (``count``: with 2000 the 3D car's actions were read
+    on the wrong axis on most seeds, a push of 0.001 in a velocity range of 0.14 lost in the
+    estimate of the offsets; with 10 000 and 40 000 on none of 10.)"""
+    src = rollout_transitions(source, count, seed)
+    tgt = rollout_transitions(target, count, seed + 1)
     model = TransitionModel.fit(src, len(source.action_names), degree)
     candidates = candidate_projections(len(target.state_names), len(source.state_names))
     scale = _scale(target, tgt)
