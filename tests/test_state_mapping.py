@@ -116,3 +116,38 @@ def test_cartpole_read_as_itself():
     m = learn_state_mapping(make_domain("gym:CartPole-v1", 8, 0, **box), make_domain("gym:CartPole-v1", 8, 0, **box),
                             count=10_000, seed=0)  # fmt: skip
     assert m.projections == [(0, 1, 2, 3)] and m.action_maps.tolist() == [[0, 1]] and m.action_projection == [0, 0]
+
+
+def test_an_auto_learner_learns_the_hand_mapping_and_then_the_same_episodes(tmp_path):
+    """``projections: auto`` and ``action_projection: auto`` on the 3D car: the state-mapping
+    stage runs before the target learners, its choice and cost go into the run's metrics, and
+    the learner then retrieves as the hand mapping does (mountain_car.yaml's): the same episodes
+    as L3-SARSA(λ), whatever order the two projections came in."""
+    from tiny import TINY
+
+    from l3_bringup.experiments.settings import checked_experiment, deep_merge, load_experiment
+    from l3_bringup.experiments.stages import run_inprocess
+    from l3_bringup.reports.run_folder import start_run_dir, write_run
+
+    auto = {"heuristic": {"type": "cases", "projections": "auto", "action_projection": "auto"}}
+    overrides = deep_merge(TINY, {"target": {"domain_options": {"max_steps": 2000}},
+                                  "algorithms": {"L3-SARSA(λ) [auto]": auto}})  # fmt: skip
+    exp = checked_experiment(load_experiment("demo", overrides))
+    out = run_inprocess(exp, progress=False)
+    learned = out.state_mapping
+    assert sorted(map(tuple, learned["projections"])) == [(0, 1), (2, 3)]
+    assert learned["target_transitions"] == 10_000 and out.timings["state_mapping_s"] > 0
+    returns = out.target_returns
+    assert np.array_equal(returns["L3-SARSA(λ) [auto]"], returns["L3-SARSA(λ)"])
+    used = [out.inprocess_curves[k].heuristic_fraction for k in ("L3-SARSA(λ) [auto]", "L3-SARSA(λ)")]
+    assert np.array_equal(*used) and used[0].mean() > 0  # (the cases steered the same choices)
+    assert write_run(exp, out, start_run_dir(exp, exp.name, tmp_path), backend="inprocess")["state_mapping"] == learned
+
+
+def test_an_auto_setting_is_checked_before_anything_runs():
+    from l3_bringup.experiments.errors import SettingsError
+    from l3_bringup.experiments.settings import checked_experiment, command_line_overrides, load_experiment
+
+    assert checked_experiment(load_experiment("demo", command_line_overrides(sets=["target.projections=auto"])))
+    with pytest.raises(SettingsError, match=r"target\.projections"):
+        checked_experiment(load_experiment("demo", command_line_overrides(sets=["target.projections=automatic"])))

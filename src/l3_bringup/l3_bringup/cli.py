@@ -128,11 +128,11 @@ def cmd_reproduce(args) -> int:
     humanoid = args.what in reproduce.HUMANOID_COMMANDS or args.what in ("table5", "pairing")
     config = args.config or ("humanoid" if humanoid else "mountain_car")
     cluster = _cluster(args)
-    if cluster is not None and args.what in ("table1", "table5", "pairing"):
+    if cluster is not None and args.what in ("table1", "table5", "pairing", "state_mapping"):
         raise UsageError(f"reproduce {args.what} runs in this process (its work is not trials of learners): "
                          "drop --ray")  # fmt: skip
     place = Placement(args.workers, cluster, args.resume, args.runs_dir)  # (--resume without --ray: refused)
-    if args.what in ("table1", "table5"):
+    if args.what in ("table1", "table5", "state_mapping"):
         print(getattr(reproduce, args.what)(config, seeds=args.seeds, overrides=over, place=place))
     elif args.what in reproduce.HUMANOID_COMMANDS:
         print(reproduce.COMMANDS[args.what](config, overrides=over, place=place, quick=args.quick))
@@ -278,9 +278,10 @@ def parser() -> argparse.ArgumentParser:
     q.set_defaults(func=cmd_run)
     q = sub.add_parser("reproduce", help="reproduce a table/figure of the paper (full size)")
     q.add_argument("what", choices=("table1", "table2", "table3", "table4", "fig2", "fig4", "fig5", "fig6", "fig7",
-                                    "trust", "table5", "fig8", "fig9", "fig10", "fig11", "pairing"))  # fmt: skip
+                                    "trust", "table5", "fig8", "fig9", "fig10", "fig11", "pairing",
+                                    "state_mapping"))  # fmt: skip
     sized(q, None)
-    q.add_argument("--seeds", type=int, default=10, help="table1/table5: number of mapping seeds")
+    q.add_argument("--seeds", type=int, default=10, help="table1/table5/state_mapping: number of mapping seeds")
     q.add_argument("--quick", action="store_true", help="Experiment 2 at the smaller size of reproduce.HUMANOID_QUICK")
     on_ray(q, "--ray: finish the run in this run folder, running only its missing shards")
     q.set_defaults(func=cmd_reproduce)

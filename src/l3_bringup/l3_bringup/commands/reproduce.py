@@ -83,6 +83,52 @@ def _mapping_table(config: str, seeds: int, overrides: dict | None, name: str, p
     return str(run_dir)
 
 
+def state_mapping(config: str = "mountain_car", seeds: int = 10, overrides: dict | None = None,
+                  place: Placement = HERE) -> str:  # fmt: skip
+    """The state mapping learned by regression scoring (``outputs.state_mapping_of``) with
+    ``seeds`` seeds (``state_mapping.seed`` from the experiment's + 3 on): per seed the
+    projections and each target action's projection, and how many seeds give the experiment's
+    hand mapping (``target.projections`` and ``action_projection``; the same variables per
+    action, whatever order the projections come in). Writes ``metrics.json`` and
+    ``state_mapping.md``."""
+    from l3_bringup.experiments.outputs import state_mapping_of
+
+    exp = checked_experiment(load_experiment(config, overrides))
+    s, run_dir = exp.settings, new_run_dir(f"{exp.name}-state-mapping", place.runs_dir)
+    first = int((s.get("state_mapping") or {}).get("seed", int(s["seed"]) + 3))
+    hand = _action_variables(s["target"].get("projections"), s["target"].get("action_projection"))
+    per_seed, rows = {}, []
+    for seed in range(first, first + seeds):
+        t0 = time.perf_counter()
+        learned = state_mapping_of(Experiment(deep_merge(s, {"state_mapping": {"seed": seed}})))
+        mine = _action_variables(learned["projections"], learned["action_projection"])
+        names = learned["target_state_names"]
+        read = {a: "–" if v is None else "(" + ", ".join(names[i] for i in v) + ")"
+                for a, v in zip(learned["target_action_names"], mine, strict=True)}  # fmt: skip
+        per_seed[str(seed)] = {**learned, "hand_mapping": mine == hand, "seconds": time.perf_counter() - t0}
+        rows.append(f"| {seed} | " + " | ".join(read.values()) + f" | {'yes' if mine == hand else 'no'} |")
+        print(f"seed {seed}: {read} ({per_seed[str(seed)]['seconds']:.1f} s)", flush=True)
+    hits = sum(v["hand_mapping"] for v in per_seed.values())
+    head = "| seed | " + " | ".join(learned["target_action_names"]) + " | the hand mapping |"
+    table = "\n".join([head, "|---" * (len(learned["target_action_names"]) + 2) + "|", *rows])
+    doc = {"state_mapping": per_seed, "hand_mapping_seeds": hits, "seeds": seeds, "run": run_record()}
+    (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
+    text = (f"The cases each target action takes are read on (its projection's variables), per seed; "
+            f"{learned['target_transitions']} target transitions each.\n\n{table}\n\n"
+            f"The hand mapping of `{config}` for {hits} of {seeds} seeds.\n")  # fmt: skip
+    (run_dir / "state_mapping.md").write_text(text)
+    print(text)
+    return str(run_dir)
+
+
+def _action_variables(projections, action_projection) -> list[tuple[int, ...] | None] | None:
+    """Per target action, the target variables its cases are read on (None: it takes none);
+    None when the mapping gives no action projection."""
+    if projections is None or action_projection is None:
+        return None
+    return [None if j < 0 else tuple(projections[j]) for j in action_projection]
+
+
 # Experiment 2 at a size for a first look (README gives its time): 10 trials, 20 episodes of 60 s
 HUMANOID_QUICK = {"trials": 10, "source": {"episodes": 3000},
                   "target": {"episodes": 20, "domain_options": {"episode_s": 60.0}}}  # fmt: skip
@@ -572,5 +618,6 @@ COMMANDS = {
     "fig10": fig10,
     "fig11": fig10,
     "pairing": pairing,
+    "state_mapping": state_mapping,
 }
 HUMANOID_COMMANDS = ("fig8", "fig9", "fig10", "fig11", "pairing")

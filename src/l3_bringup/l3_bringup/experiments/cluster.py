@@ -37,7 +37,7 @@ import numpy as np
 
 from l3_agent.core.job import LearningJob
 from l3_bringup.experiments.errors import ClusterRunError, UsageError
-from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, value_baselines
+from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, learned_state_mapping, value_baselines
 from l3_bringup.experiments.shards import Shard, ShardResult, ShardStore, join, run_shard, split_trials
 from l3_bringup.progress import EpisodeProgress
 from l3_bringup.provenance import source_at_start
@@ -348,9 +348,10 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
         mapping, timings["mapping_s"] = values["mapping"]
         timings["source_learning_and_case_acquisition_s"] = time.perf_counter() - t0
 
+        learned = learned_state_mapping(exp, timings)
         t0 = time.perf_counter()
         transfers, record = value_baselines(exp, source, mapping.target_to_source)
-        jobs = [exp.target_job(label, transfers) for label in exp.labels]
+        jobs = [exp.target_job(label, transfers, learned) for label in exp.labels]
         mapping_in_store = ray.put(np.asarray(mapping.target_to_source))
         by_name = {cb.name: cb for cb in source.case_bases.values()}
         case_refs = {name: ray.put(cb) for name, cb in by_name.items()}
@@ -377,7 +378,7 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
             raise
         raise ClusterRunError(f"{exc}; {hint}") from exc
     outputs = assemble_outputs(exp, source, mapping, jobs, {job.label: curves[job.label] for job in jobs}, timings,
-                               record)  # fmt: skip
+                               record, learned)  # fmt: skip
     outputs.execution = {
         "ray_address": cluster.address,
         "nodes": sum(1 for node in ray.nodes() if node.get("Alive")),

@@ -6,6 +6,7 @@ so that neither imports the other for them."""
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -27,13 +28,15 @@ class RunOutputs:
     value_transfer: dict = field(default_factory=dict)  # the value-transfer baselines' mappings
     case_base_of: dict[str, str] = field(default_factory=dict)  # label -> case base its cases came from
     execution: dict = field(default_factory=dict)  # where it ran, when not in one process (cluster, shards)
+    state_mapping: dict = field(default_factory=dict)  # the learned state mapping (``auto``), its cost
 
 
 def assemble_outputs(exp: Experiment, source, mapping, jobs: list, curves: dict[str, LearningCurves],
-                     timings: dict[str, float], record: dict) -> RunOutputs:  # fmt: skip
+                     timings: dict[str, float], record: dict,
+                     state_mapping: dict | None = None) -> RunOutputs:  # fmt: skip
     """The ``RunOutputs`` of a run whose stages ran in process or as shards (``cluster``):
     ``source`` an ``inprocess.SourceOutput``, ``mapping`` an ``ActionMapping``, ``curves`` per
-    target label."""
+    target label, ``state_mapping`` the learned one (``learned_state_mapping``)."""
     return RunOutputs(
         source.curves.returns,
         source.case_bases,
@@ -44,7 +47,55 @@ def assemble_outputs(exp: Experiment, source, mapping, jobs: list, curves: dict[
         {k: v.steps for k, v in curves.items()},
         record,
         _case_bases_of(jobs),
+        state_mapping=state_mapping or {},
     )
+
+
+STATE_MAPPING_COPIES = 16  # lockstep copies of each task the state-mapping stage steps
+
+
+def learned_state_mapping(exp: Experiment, timings: dict[str, float]) -> dict | None:
+    """The state mapping of ``l3_mapper.core.state_mapping`` for an experiment with ``auto``
+    projections (None without), from the ``state_mapping`` settings, on this machine's cores
+    whichever backend runs the learners (a lockstep domain of each task): its projections,
+    action projection, action maps, scores and the transitions it took of each task (the
+    target ones are target experience the curves do not count). Timed into ``timings``
+    (``state_mapping_s``); the choice is printed."""
+    if not exp.learns_state_mapping:
+        return None
+    t0 = time.perf_counter()
+    learned = state_mapping_of(exp)
+    timings["state_mapping_s"] = time.perf_counter() - t0
+    names = learned["target_state_names"]
+    read = " and ".join("(" + ", ".join(names[i] for i in p) + ")" for p in learned["projections"])
+    print(f"state mapping (auto, {learned['target_transitions']} target transitions): cases read on {read}; "
+          f"action projection {learned['action_projection']}", flush=True)  # fmt: skip
+    return learned
+
+
+def state_mapping_of(exp: Experiment) -> dict:
+    """``learned_state_mapping``'s stage itself, whether or not a learner asks for ``auto``."""
+    from l3_mapper.core.state_mapping import learn_state_mapping
+    from l3_sim.core import make_domain
+
+    s = exp.settings
+    sm = s.get("state_mapping") or {}
+    seed = int(sm.get("seed", int(s["seed"]) + 3))
+    made = []
+    try:
+        for stage in ("source", "target"):
+            made.append(
+                make_domain(s[stage]["domain"], STATE_MAPPING_COPIES, seed, **(s[stage].get("domain_options") or {}))
+            )
+        learned = learn_state_mapping(
+            made[0], made[1], int(sm.get("transitions", 10_000)), int(sm.get("degree", 5)), seed
+        )
+        names = {"source_state_names": list(made[0].state_names), "target_state_names": list(made[1].state_names),
+                 "target_action_names": list(made[1].action_names)}  # fmt: skip
+    finally:
+        for domain in made:
+            getattr(domain, "close", lambda: None)()
+    return {**learned.to_dict(), **names}
 
 
 def _case_bases_of(jobs: list) -> dict[str, str]:

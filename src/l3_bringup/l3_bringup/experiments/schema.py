@@ -92,13 +92,13 @@ SCHEMA = _section(
         "target": _stage(
             {
                 "projections": _doc(
-                    _PROJECTIONS,
+                    {"anyOf": [*_PROJECTIONS["anyOf"], {"const": "auto"}]},
                     "Eq. 11: the target state variables each case is compared "
-                    "with, one list per projection (null: the whole state)",
+                    "with, one list per projection (null: the whole state; `auto`: learned, `state_mapping`)",
                 ),
                 "action_projection": _doc(
-                    {"anyOf": [{"type": "null"}, {"type": "array", "items": {"type": "integer"}}]},
-                    "per target action, the projection whose case may favour it (−1: none)",
+                    {"anyOf": [{"type": "null"}, {"type": "array", "items": {"type": "integer"}}, {"const": "auto"}]},
+                    "per target action, the projection whose case may favour it (−1: none; `auto`: learned)",
                 ),
                 "restart_return": _doc(
                     {"enum": list(RESTART_RETURNS)},
@@ -156,6 +156,14 @@ SCHEMA = _section(
         "schedules": _doc(
             {"type": "object", "additionalProperties": _OPTIONAL_OBJECT},
             "named schedules a learner takes with `schedule: {preset: NAME}`",
+        ),
+        "state_mapping": _section(
+            {
+                "transitions": _doc(_COUNT, "random-action transitions of each task (target ones: the stage's cost)"),
+                "degree": _doc(_COUNT, "the one-step models' polynomial degree"),
+                "seed": _doc({"type": "integer", "minimum": 0}, "the transitions' seed (default: experiment seed + 3)"),
+            },
+            text="the state-mapping stage for `auto` projections (l3_mapper.core.state_mapping)",
         ),
         "value_transfer": _section(
             {

@@ -21,6 +21,7 @@ from .errors import SettingsError, UsageError
 from .schema import TRANSFERS, settings_problems
 
 PER_TRIAL = "per_trial"  # source.case_trial: a case base per target trial, each from its own source trial
+AUTO = "auto"  # target.projections / action_projection: learned by the state-mapping stage
 CASE_SEED_STRIDE = 16  # per-trial case bases: trial t samples with the shared base's seed + 16 (t + 1)
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
 
@@ -236,15 +237,29 @@ class Experiment:
             raise UsageError(f"unknown schedule preset {name!r}; known: {sorted(presets)}")
         return deep_merge(presets[name] or {}, overrides or {})
 
+    @property
+    def learns_state_mapping(self) -> bool:
+        """Whether some learner's projections or action projection are ``auto`` (the
+        state-mapping stage runs before the target learners)."""
+        t = self.settings["target"]
+        for label in self.labels:
+            heuristic = (self.settings["algorithms"][label] or {}).get("heuristic") or {}
+            for key in ("projections", "action_projection"):
+                if heuristic.get(key, t.get(key)) == AUTO:
+                    return True
+        return False
+
     def value_baselines(self) -> list[str]:
         """The learners that transfer values (``transfer: timrla | master``) instead of cases."""
         return [label for label, algo in self.settings["algorithms"].items() if (algo or {}).get("transfer")]
 
-    def target_job(self, label: str, transfers: dict[str, dict] | None = None) -> LearningJob:
+    def target_job(self, label: str, transfers: dict[str, dict] | None = None,
+                   state_mapping: dict | None = None) -> LearningJob:  # fmt: skip
         """The target learning job of learner ``label``; a value-transfer learner's ``transfer``
-        name is resolved in ``transfers`` (``value_baselines.baseline_transfers``); a learner's
-        ``max_trials`` caps the experiment's ``trials`` for it (its trials are the first ones of
-        the others', the same start streams)."""
+        name is resolved in ``transfers`` (``value_baselines.baseline_transfers``), ``auto``
+        projections and action projection in ``state_mapping`` (``outputs.learned_state_mapping``);
+        a learner's ``max_trials`` caps the experiment's ``trials`` for it (its trials are the
+        first ones of the others', the same start streams)."""
         s = self.settings
         algo = copy.deepcopy(s["algorithms"][label] or {})
         algo.pop("backend", None)
@@ -271,6 +286,11 @@ class Experiment:
             heuristic.setdefault("projections", s["target"].get("projections"))
             heuristic.setdefault("action_projection", s["target"].get("action_projection"))
             heuristic.setdefault("per_trial", self.per_trial_cases)
+            for key in ("projections", "action_projection"):
+                if heuristic[key] == AUTO:
+                    if state_mapping is None:
+                        raise UsageError(f"learner {label!r}: {key}: auto needs the learned state mapping")
+                    heuristic[key] = state_mapping[key]
         job["label"] = label
         return LearningJob.from_dict(job)
 
@@ -290,9 +310,10 @@ class Experiment:
             shared = str(exc)
             lines.append(f"target: {exc}")
         stand_ins = {name: {"method": "none"} for name in TRANSFERS}
+        learned = {"projections": None, "action_projection": None}  # (the learned one's shapes are its own)
         for label in self.labels:
             try:
-                self.target_job(label, stand_ins)
+                self.target_job(label, stand_ins, learned)
             except (ValueError, KeyError, TypeError) as exc:
                 if str(exc) != shared:
                     lines.append(f"algorithms.{label}: {exc}")

@@ -17,7 +17,7 @@ import numpy as np
 
 from l3_agent.core.runner import LearningCurves
 from l3_bringup.experiments.errors import UsageError
-from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, value_baselines
+from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, learned_state_mapping, value_baselines
 from l3_bringup.experiments.settings import Experiment
 
 
@@ -75,15 +75,16 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
         s["target"].get("domain_options"),
     )
     timings["mapping_s"] = time.perf_counter() - t0
+    learned = learned_state_mapping(exp, timings)
     t0 = time.perf_counter()
     transfers, record = value_baselines(exp, source, mapping.target_to_source)
-    jobs = [exp.target_job(label, transfers) for label in exp.labels]
+    jobs = [exp.target_job(label, transfers, learned) for label in exp.labels]
     curves = inprocess.run_targets(
         jobs, source.case_bases, mapping.target_to_source, workers=workers, progress=progress, timings=timings,
         watch=watch,
     )  # fmt: skip
     timings["target_learning_s"] = time.perf_counter() - t0
-    return assemble_outputs(exp, source, mapping, jobs, curves, timings, record)
+    return assemble_outputs(exp, source, mapping, jobs, curves, timings, record, learned)
 
 
 def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: bool = True,
@@ -124,12 +125,13 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
         for t, i in zip(mapping_msg.target_actions, mapping_msg.target_to_source, strict=True)
     }
     timings["mapping_s"] = time.perf_counter() - t0
+    learned = learned_state_mapping(exp, timings)
     t0 = time.perf_counter()
     transfers, record = value_baselines(exp, local_source, mapping_msg.target_to_source)
     returns, steps, local_curves = {}, {}, {}
     local = exp.inprocess_labels
     if local:
-        jobs = [exp.target_job(label, transfers) for label in local]
+        jobs = [exp.target_job(label, transfers, learned) for label in local]
         for label, curves in inprocess.run_targets(
             jobs, case_bases, np.asarray(mapping_msg.target_to_source), workers=workers, progress=progress,
             on_done=on_inprocess,
@@ -140,7 +142,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
     for label in exp.labels:
         if label in local:
             continue
-        job = exp.target_job(label, transfers)
+        job = exp.target_job(label, transfers, learned)
         with EpisodeProgress(f"{label} (graph)", job.trials * job.episodes, enabled=progress) as bar:
             remote = curves_of(client.run_job(exp.name, "target", job, progress=bar.advance))
             returns[label], steps[label] = remote.returns, remote.steps
@@ -154,4 +156,5 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
         local_curves,
         {k: steps[k] for k in exp.labels},
         record,
+        state_mapping=learned or {},
     )

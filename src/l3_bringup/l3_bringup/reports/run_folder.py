@@ -117,6 +117,7 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         **metrics,  # one key per algorithm, as printed
         "mapping": outputs.mapping,
         **({"value_transfer": outputs.value_transfer} if outputs.value_transfer else {}),
+        **({"state_mapping": outputs.state_mapping} if outputs.state_mapping else {}),
         "run": {
             "experiment": exp.name,
             "backend": backend,
