@@ -119,3 +119,15 @@ def test_pairing_rolls_out_each_l3_learners_case_policy(tmp_path, monkeypatch, c
         assert d["robots"] == 2 and d["steps"] == 50  # 2 trials, 1 s of 20 ms cycles
         assert 0 <= d["goals"] <= d["attempts"] - d["robots"]  # every goal restarts its robot
     assert "| L3-Q [torso pitch] |" in capsys.readouterr().out
+
+
+def test_state_mapping_counts_the_seeds_that_give_the_hand_mapping(tmp_path):
+    """Two seeds of the 3D car's learned state mapping, both mountain_car.yaml's by hand; a
+    hand mapping with west read on (y, y_dot) is given by none."""
+    run_dir = reproduce.state_mapping("mountain_car", seeds=2, place=Placement(runs_dir=tmp_path))
+    doc = json.loads((tmp_path / run_dir / "metrics.json").read_text())
+    assert doc["hand_mapping_seeds"] == 2 and sorted(doc["state_mapping"]) == ["3", "4"]
+    assert "for 2 of 2 seeds" in (tmp_path / run_dir / "state_mapping.md").read_text()
+    wrong = {"target": {"action_projection": [-1, 1, 0, 1, 1]}}
+    run_dir = reproduce.state_mapping("mountain_car", seeds=1, overrides=wrong, place=Placement(runs_dir=tmp_path))
+    assert json.loads((tmp_path / run_dir / "metrics.json").read_text())["hand_mapping_seeds"] == 0

@@ -96,12 +96,13 @@ def state_mapping(config: str = "mountain_car", seeds: int = 10, overrides: dict
     exp = checked_experiment(load_experiment(config, overrides))
     s, run_dir = exp.settings, new_run_dir(f"{exp.name}-state-mapping", place.runs_dir)
     first = int((s.get("state_mapping") or {}).get("seed", int(s["seed"]) + 3))
-    hand = _action_variables(s["target"].get("projections"), s["target"].get("action_projection"))
-    per_seed, rows = {}, []
+    per_seed, rows, hand = {}, [], None
     for seed in range(first, first + seeds):
         t0 = time.perf_counter()
         learned = state_mapping_of(Experiment(deep_merge(s, {"state_mapping": {"seed": seed}})))
-        mine = _action_variables(learned["projections"], learned["action_projection"])
+        actions = len(learned["target_action_names"])
+        hand = _action_variables(s["target"].get("projections"), s["target"].get("action_projection"), actions)
+        mine = _action_variables(learned["projections"], learned["action_projection"], actions)
         names = learned["target_state_names"]
         read = {a: "–" if v is None else "(" + ", ".join(names[i] for i in v) + ")"
                 for a, v in zip(learned["target_action_names"], mine, strict=True)}  # fmt: skip
@@ -121,11 +122,14 @@ def state_mapping(config: str = "mountain_car", seeds: int = 10, overrides: dict
     return str(run_dir)
 
 
-def _action_variables(projections, action_projection) -> list[tuple[int, ...] | None] | None:
+def _action_variables(projections, action_projection, num_actions: int) -> list[tuple[int, ...] | None] | None:
     """Per target action, the target variables its cases are read on (None: it takes none);
-    None when the mapping gives no action projection."""
-    if projections is None or action_projection is None:
+    no action projection with one projection: every action takes its cases; None when that
+    cannot be said (no projections, or several without an action projection)."""
+    if projections is None or (action_projection is None and len(projections) != 1):
         return None
+    if action_projection is None:
+        action_projection = [0] * num_actions
     return [None if j < 0 else tuple(projections[j]) for j in action_projection]
 
 
