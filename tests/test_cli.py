@@ -147,5 +147,6 @@ def test_every_subcommand_reads_every_option_its_usage_shows():
             used = f"args.{action.dest}" in text or f'getattr(args, "{action.dest}"' in text
             shown = action.option_strings or action.dest
             assert used, f"l3 {name}: {shown} is shown but {func.__name__} never reads it"
+            assert action.dest != "command", f"l3 {name}: {shown} would overwrite the subcommand's name"
             checked += 1
     assert len(subparsers.choices) >= 12 and checked > 60

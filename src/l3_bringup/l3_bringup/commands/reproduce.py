@@ -112,7 +112,8 @@ def state_mapping(config: str = "mountain_car", seeds: int = 10, overrides: dict
     hits = sum(v["hand_mapping"] for v in per_seed.values())
     head = "| seed | " + " | ".join(learned["target_action_names"]) + " | the hand mapping |"
     table = "\n".join([head, "|---" * (len(learned["target_action_names"]) + 2) + "|", *rows])
-    doc = {"state_mapping": per_seed, "hand_mapping_seeds": hits, "seeds": seeds, "run": run_record()}
+    doc = {"state_mapping": per_seed, "hand_mapping_seeds": hits, "seeds": seeds, "run": run_record(),
+           "table_md": "state_mapping.md"}  # fmt: skip
     (run_dir / "metrics.json").write_text(json.dumps(doc, indent=1, ensure_ascii=False))
     text = (f"The cases each target action takes are read on (its projection's variables), per seed; "
             f"{learned['target_transitions']} target transitions each.\n\n{table}\n\n"
