@@ -38,7 +38,7 @@ def test_trust_runs_every_schedule_with_every_case_base(tmp_path, monkeypatch, c
     labels = metrics["run"]["algorithms"]
     expected = {f"L3-SARSA(λ)[{s},{c}]" for s in reproduce.TRUST_SCHEDULES for c in reproduce.TRUST_CASE_BASES}
     seeded = {f"L3-SARSA(λ)[values,{c}]" for c in reproduce.TRUST_CASE_BASES}  # the case-seeded values
-    assert set(labels) == {"SARSA(λ)", "L3-SARSA(λ)", "TiMRLA", "MASTER"} | expected | seeded
+    assert set(labels) == {"SARSA(λ)", "L3-SARSA(λ)", "L3-SARSA(λ) [auto]", "TiMRLA", "MASTER"} | expected | seeded
     master = metrics["value_transfer"]["master"]
     assert master["action_maps"]["[0, 1]"]["west"] == "left"  # the x pair's learned mapping
     assert set(metrics["TiMRLA"]) >= {"jumpstart", "transfer_ratio", "asymptote_vs_baseline"}
@@ -78,6 +78,7 @@ HUMANOID_TINY = {
     "source": {"episodes": 30, "domain_options": {"max_steps": 1000}},
     "mapping": {"iterations": 4000},
     "target": {"episodes": 2, "domain_options": {"episode_s": 1.0}},
+    "state_mapping": {"transitions": 2000},
 }
 
 
@@ -90,7 +91,9 @@ def test_humanoid_reproduction_writes_its_folder(what, tmp_path, monkeypatch, ca
     metrics = json.loads((run_dir / "metrics.json").read_text())
     if what == "fig8":
         # the paper's three learners, then each named variant beside them
-        assert metrics["run"]["algorithms"] == ["Q-learning", "HAQL", "L3-Q", "HAQL [hip joint]", "L3-Q [torso pitch]"]
+        assert metrics["run"]["algorithms"] == ["Q-learning", "HAQL", "L3-Q", "HAQL [hip joint]", "L3-Q [torso pitch]",
+                                                "L3-Q [auto]"]  # fmt: skip
+        assert metrics["state_mapping"]["target_transitions"] > 0
         assert all(metrics[k]["curve"] == "goals" for k in metrics["run"]["algorithms"])
         assert set(metrics["mapping"]) == {"hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none"}
         assert "L3-Q differs from Q-learning" in out and "paper: 350)" in out
@@ -112,7 +115,7 @@ def test_pairing_rolls_out_each_l3_learners_case_policy(tmp_path, monkeypatch, c
     monkeypatch.chdir(tmp_path)
     run_dir = tmp_path / reproduce.pairing("humanoid", overrides=HUMANOID_TINY, place=Placement(workers=1))
     doc = json.loads((run_dir / "metrics.json").read_text())
-    assert {"L3-Q", "L3-Q [torso pitch]"} <= set(doc) and doc["run"]["command"]
+    assert {"L3-Q", "L3-Q [torso pitch]", "L3-Q [auto]"} <= set(doc) and doc["run"]["command"]
     assert doc["L3-Q"]["projections"] == [[0, 1, 3, 4]] and doc["L3-Q [torso pitch]"]["projections"] == [[3, 1, 4, 4]]
     for label in ("L3-Q", "L3-Q [torso pitch]"):
         d = doc[label]

@@ -96,6 +96,8 @@ algorithms:
   HAQL [hip joint]: {max_trials: 10, heuristic: {type: hand_coded, rules: humanoid_hip_joint, kind: advantage}}
   # theta1 <- torso pitch instead of the ankle (the body's angle from the vertical)
   L3-Q [torso pitch]: {max_trials: 10, heuristic: {type: cases, projections: [[3, 1, 4, 4]]}}
+  # the pairing and the joints that take cases learned by regression scoring (docs/state-mapping.md)
+  L3-Q [auto]: {max_trials: 10, heuristic: {type: cases, projections: auto, action_projection: auto}}
 
 baseline: Q-learning
 metrics:

@@ -313,8 +313,11 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("action", choices=("export", "sync", "check"))
     q.add_argument("run", nargs="?", type=Path, help="export: the run folder")
     q.add_argument("name", nargs="?", help="export: the results folder's name (docs/results/NAME)")
-    q.add_argument("--command", dest="run_command",  # (not `command`: that is the subcommand's name)
-                   help="export: the command that made the run (when its metrics.json has none)")
+    q.add_argument(
+        "--command",
+        dest="run_command",  # (not `command`: that is the subcommand's name)
+        help="export: the command that made the run (when its metrics.json has none)",
+    )
     q.add_argument("--wall-s", type=float, help="export: the run's wall time (when its metrics.json has none)")
     q.add_argument("--allow-dirty", action="store_true", help="export a run made on uncommitted changes")
     q.set_defaults(func=cmd_results)

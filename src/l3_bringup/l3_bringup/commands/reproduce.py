@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from l3_bringup.experiments.inprocess import run_mapping
+from l3_bringup.experiments.outputs import learned_state_mapping
 from l3_bringup.experiments.settings import Experiment, checked_experiment, deep_merge, load_experiment
 from l3_bringup.experiments.stages import HERE, Placement, run_experiment
 from l3_bringup.provenance import run_record
@@ -259,8 +260,11 @@ def pairing(config: str = "humanoid", overrides: dict | None = None, place: Plac
                           s["source"].get("domain_options"), s["target"].get("domain_options"))  # fmt: skip
     by_name = {cb.name: cb for cb in source.case_bases.values()}
     rows, doc = [], {"mapping": mapping.table(), "table_md": "pairing.md"}
+    learned = learned_state_mapping(exp, {})
+    if learned is not None:
+        doc["state_mapping"] = learned
     for label in exp.labels:
-        job = exp.target_job(label)
+        job = exp.target_job(label, state_mapping=learned)
         if job.heuristic.type != "cases":
             continue
         heuristic = make_heuristic(job, case_retriever(by_name[job.heuristic.case_base], job), mapping.target_to_source)
@@ -538,13 +542,16 @@ def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
     """SARSA(λ), the paper's L3-SARSA(λ) (the authors' schedule, argmax cases), the value-transfer
     baselines TiMRLA and MASTER (``l3_bringup.experiments.value_baselines``), every named schedule
     (``schedules:`` of the config) with every case base, labelled ``L3-SARSA(λ)[schedule,case base]``,
-    and the case-seeded values with every case base, ``L3-SARSA(λ)[values,case base]``
-    (``heuristic.use: values``: the cases seed Q, no H in the choice)."""
+    the case-seeded values with every case base, ``L3-SARSA(λ)[values,case base]``
+    (``heuristic.use: values``: the cases seed Q, no H in the choice), and the paper's learner
+    with the state mapping learned, ``L3-SARSA(λ) [auto]`` (``projections: auto``)."""
     cases = {"heuristic": {"type": "cases"}}
     paper = {**cases, "schedule": {"preset": "paper"}, "case_base": {"construction": "argmax"}}
     out = {"SARSA(λ)": {"heuristic": {"type": "none"}}, "L3-SARSA(λ)": paper,
            "TiMRLA": {"heuristic": {"type": "none"}, "transfer": "timrla"},
-           "MASTER": {"heuristic": {"type": "none"}, "transfer": "master"}}  # fmt: skip
+           "MASTER": {"heuristic": {"type": "none"}, "transfer": "master"},
+           "L3-SARSA(λ) [auto]": {**paper, "heuristic": {"type": "cases", "projections": "auto",
+                                                         "action_projection": "auto"}}}  # fmt: skip
     for schedule in schedules:
         for construction in case_bases:
             out[f"L3-SARSA(λ)[{schedule},{construction}]"] = {
