@@ -36,6 +36,7 @@ import json
 import os
 import platform
 import resource
+import signal
 import subprocess
 import sys
 import tempfile
@@ -225,15 +226,16 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
     The floor drifts with the machine's load (1.2-2.4 k round trips/s within minutes here), so
     floor and graph are measured in turns -- floor, graph, floor, ..., floor -- and each graph
     run is compared with the mean of the floors either side of it; the median ratio is reported.
-    Each round also runs the job with the recorder (a bag of every topic, in this process,
-    settled by a short job first as `l3 demo` settles it before its lockstep) between two runs
-    without it (a first run without it settles the machine after the floor); the median over
-    rounds of with / mean(without either side) is reported.
+    Each round also runs the job with the recorder (``l3 record`` as a process, as `l3 demo`
+    runs it: its default selection, every topic and the markers at 5 a second; settled by a short
+    job first as `l3 demo` settles it before its lockstep) between two runs without it (a first
+    run without it settles the machine after the floor); the median over rounds of with /
+    mean(without either side) is reported.
     """
     import rclpy
 
     from l3_bringup.experiments.graph import GraphClient, launch_graph
-    from l3_bringup.recording.recorder import BagWriter, start_recorder
+    from l3_bringup.recording.record import READY
     from l3_casebase.conversions import case_messages
     from l3_msgs.srv import DescribeCaseBase, InsertCases, QueryCases
 
@@ -267,19 +269,23 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
                 return ticks / result["learning_s"]  # the agent's own clock: no polling delay in it
 
             def recorded_tick_rate(label: str) -> float:
-                bag = BagWriter(Path(logs) / f"bag-{label}", {})
-                recorder, stop = start_recorder("bench", bag)
-                wanted = {f"/bench/{t}" for t in ("target/state", "target/action", "agent/episode_stats")}
-                deadline = time.monotonic() + 20
-                while not wanted <= set(recorder.subscriptions_by_topic) and time.monotonic() < deadline:
-                    time.sleep(0.05)
+                # `l3 demo`'s recorder: `l3 record` as a process, its default selection, matched
+                # to the lockstep's topics before the run starts
+                topics = ("target/state", "target/action", "agent/episode_stats")
+                wanted = [a for t in topics for a in ("--wait-for", t)]
+                recorder = subprocess.Popen([sys.executable, "-m", "l3_bringup.cli", "record", "bench", "--out",
+                                             str(Path(logs) / f"bag-{label}"), *wanted],
+                                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)  # fmt: skip
                 try:
+                    if not recorder.stdout.readline().startswith(READY):
+                        raise RuntimeError(f"the recorder did not start: {recorder.communicate(timeout=30)[0]}")
                     # as in `l3 demo`, the lockstep starts once the recorder is settled: a short
                     # job first, so that matching its new subscriptions is not in the figure
                     client.run_job(f"{label}-settle", "target", warm)
                     return tick_rate(label)
                 finally:
-                    stop()
+                    recorder.send_signal(signal.SIGINT)
+                    recorder.communicate(timeout=60)
 
             floors = [floor()]
             for k in range(rounds):

@@ -30,27 +30,30 @@ def test_set_without_a_key_and_value_is_refused(bad, capsys):
 
 
 def test_a_recorder_that_never_matches_the_graph_is_one_line_naming_the_topics(monkeypatch, capsys):
-    """`l3 demo` waits for its recorder to match every topic before the run; when it does not
-    (a busy machine, a node that publishes nothing) the command ends with one line on stderr
-    naming the unmatched topics, exit 1, no traceback."""
+    """`l3 record --wait-for` (as `l3 demo` starts it) waits for its recorder to match every
+    topic before it says it is recording; when it does not (a busy machine, a node that publishes
+    nothing) the command ends with one line on stderr naming the unmatched topics, exit 1, no
+    traceback."""
     from types import SimpleNamespace
 
     from l3_bringup.commands import demo
+    from l3_bringup.recording import record
     from l3_common.service import PeerUnavailable
 
     matched = SimpleNamespace(get_publisher_count=lambda: 1)
     unmatched = SimpleNamespace(get_publisher_count=lambda: 0)
-    topics = {f"/ns/{t}": matched for t in demo.RECORDED_TOPICS}
+    wanted = [f"/ns/{t}" for t in demo.RECORDED_TOPICS]
+    topics = {t: matched for t in wanted}
     topics["/ns/agent/status"] = unmatched
     del topics["/ns/source/state"]
     recorder = SimpleNamespace(subscriptions_by_topic=topics)
     with pytest.raises(PeerUnavailable, match=r"\['/ns/agent/status', '/ns/source/state'\] within 0 s"):
-        demo._wait_for_recorder(recorder, "ns", 0.2, with_service_events=False)
+        record._matched(recorder, wanted, 0.2)
     topics["/ns/agent/status"], topics["/ns/source/state"] = matched, matched
-    demo._wait_for_recorder(recorder, "ns", 0.2, with_service_events=False)  # all matched: returns
+    record._matched(recorder, wanted, 0.2)  # all matched: returns
 
     def stuck(*args, **kwargs):
-        demo._wait_for_recorder(SimpleNamespace(subscriptions_by_topic={}), "ns", 0.1, with_service_events=False)
+        record._matched(SimpleNamespace(subscriptions_by_topic={}), wanted, 0.1)
 
     monkeypatch.setattr(demo, "demo", stuck)
     assert main(["demo"]) == 1

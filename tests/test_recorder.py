@@ -66,3 +66,69 @@ def test_bag_round_trip(graph, caller, ros_context, tmp_path):
                        "visualization_msgs/msg/MarkerArray": "ros2msg"}  # fmt: skip
     assert set(channels.values()) == {"cdr"}
     assert "run: test" in (tmp_path / "bag" / "metadata.yaml").read_text()
+
+
+def test_a_topic_selection_keeps_what_its_patterns_say():
+    from l3_bringup.recording.recorder import DEFAULT_SELECTION, TopicSelection
+
+    s = TopicSelection(include=(r"^source/",), exclude=(r"markers$",), rates=((r"state$", 4.0), (r".", 0.0)))
+    assert s.keeps("source/state") and s.keeps("source/action")
+    assert not s.keeps("source/markers") and not s.keeps("target/state")
+    assert s.period_ns("source/state") == 250_000_000 and s.period_ns("source/action") == 0
+    assert DEFAULT_SELECTION.keeps("agent/episode_stats") and DEFAULT_SELECTION.period_ns("target/markers") == 2e8
+    with pytest.raises(ValueError, match="topic pattern"):
+        TopicSelection(include=("(",))
+    with pytest.raises(ValueError, match="must be >= 0"):
+        TopicSelection(rates=(("state", -1.0),))
+
+
+def test_l3_record_is_a_process_that_keeps_what_its_selection_says(graph, caller, ros_context, tmp_path):
+    """``l3 record`` in its own process: only the topics its --include/--exclude keep, a --rate
+    topic at most that often, every other message; SIGINT drains, closes the bag, exits 0."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from l3_bringup.recording.recorder import l3_typestore
+    from l3_sim.node import SimNode
+
+    sim = graph.add(SimNode, "/recp/source", {"domain": "mountain_car_3d", "num_trials": 3, "observer_rate_hz": 0.0})
+    graph.add(SimNode, "/recp/target", {"domain": "mountain_car_2d", "num_trials": 2, "observer_rate_hz": 0.0})
+    graph.spin()
+    bag = tmp_path / "bag"
+    env = {**os.environ, "ROS_DOMAIN_ID": str(ros_context.get_domain_id())}
+    proc = subprocess.Popen([sys.executable, "-m", "l3_bringup.cli", "record", "recp", "--out", str(bag),
+                             "--include", "^source/", "--exclude", "markers$", "--rate", "state$=4"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)  # fmt: skip
+    try:
+        assert proc.stdout.readline().startswith("recording /recp to")
+        wait_until(lambda: sim.state_pub.get_subscription_count() and sim.action_pub.get_subscription_count(), 20,
+                   message="the recorder matched")  # fmt: skip
+        caller.call(ResetDomain, "/recp/source/reset", ResetDomain.Request(seed=-1))
+        caller.call(ResetDomain, "/recp/target/reset", ResetDomain.Request(seed=-1))
+        steps, started = 0, time.monotonic()
+        while time.monotonic() - started < 2.0:
+            caller.call(StepDomain, "/recp/source/step", StepDomain.Request(actions=[1, 2, -1]))
+            caller.call(StepDomain, "/recp/target/step", StepDomain.Request(actions=[0, 2]))
+            steps += 1
+            time.sleep(0.01)
+        elapsed = time.monotonic() - started
+        proc.send_signal(signal.SIGINT)
+        out, _ = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, out
+    assert "recorded" in out and "messages on 2 topics" in out
+
+    from rosbags.highlevel import AnyReader
+
+    with AnyReader([bag], default_typestore=l3_typestore()) as reader:
+        counts = {}
+        for conn, _, _ in reader.messages():
+            counts[conn.topic] = counts.get(conn.topic, 0) + 1
+    assert set(counts) == {"/recp/source/state", "/recp/source/action"}  # no target, no markers
+    assert counts["/recp/source/action"] == steps  # every action message
+    assert 2 <= counts["/recp/source/state"] <= 4 * elapsed + 2  # the state at most 4 a second

@@ -10,6 +10,7 @@
     l3 analyze BAG [BAG ...]        metrics, report and plots of a run from its bag(s)
     l3 bag repair BAG               a bag cut short by a crash, copied into a complete one
     l3 replay BAG [--rate R]        re-publish a bag's topics in time order
+    l3 record NS --out BAG          record a graph's topics, as a process of its own (ros2 bag record)
     l3 results export RUN NAME | sync | check   committed results (docs/results/) and the docs quoting them
     l3 stage source|mapping|target  one stage of an experiment through a running node graph
     l3 casebase describe|list|query ...   calls to a running case-base node
@@ -139,6 +140,17 @@ def cmd_reproduce(args) -> int:
     else:
         print(reproduce.COMMANDS[args.what](config, overrides=over, place=place))
     return 0
+
+
+def cmd_record(args) -> int:
+    from l3_bringup.recording.record import record, selection_of
+
+    try:
+        selection = selection_of(args.include, args.exclude, args.rate)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    return record(args.namespace, args.out, selection, services_out=args.services_out, metadata=args.metadata,
+                  quiet_s=args.quiet_s, wait_for=args.wait_for, wait_s=args.wait_s)  # fmt: skip
 
 
 def cmd_sweep(args) -> int:
@@ -285,6 +297,32 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--quick", action="store_true", help="Experiment 2 at the smaller size of reproduce.HUMANOID_QUICK")
     on_ray(q, "--ray: finish the run in this run folder, running only its missing shards")
     q.set_defaults(func=cmd_reproduce)
+    q = sub.add_parser("record", help="record a node graph's topics to a bag, as its own process (ros2 bag record)")
+    q.add_argument("namespace", help="the graph's namespace (its topics are /NAMESPACE/...)")
+    q.add_argument("--out", type=Path, required=True, help="the bag folder to write (must not exist)")
+    q.add_argument("--include", action="append", default=[], metavar="RE", help="keep only topics matching one")
+    q.add_argument("--exclude", action="append", default=[], metavar="RE", help="drop topics matching one")
+    q.add_argument(
+        "--rate",
+        action="append",
+        default=[],
+        metavar="RE=HZ",
+        help="at most HZ messages a second of the topics matching RE (default: markers at 5; 0: all)",
+    )
+    q.add_argument("--services-out", type=Path, help="the bag of the service events (default: none recorded)")
+    q.add_argument("--metadata", type=Path, help="a YAML mapping stored as the bag's custom metadata")
+    q.add_argument(
+        "--quiet-s", type=float, default=0.5, help="after a stop, record until this long passes without a message"
+    )
+    q.add_argument(
+        "--wait-for",
+        action="append",
+        default=[],
+        metavar="TOPIC",
+        help="say 'recording' only once matched to a publisher of each (below the namespace)",
+    )
+    q.add_argument("--wait-s", type=float, default=120.0, help="how long --wait-for waits before it fails")
+    q.set_defaults(func=cmd_record)
     q = sub.add_parser("sweep", help="a grid of experiments, on local processes or a Ray cluster")
     q.add_argument("sweep_file", type=Path)
     on_ray(q, "--ray: finish the sweep in this sweep folder (finished points kept, the others' missing shards run)")

@@ -1,12 +1,14 @@
 """``l3 demo`` and ``l3 run --backend graph``: an experiment through the ROS 2 node graph, recorded.
 
 Starts the five node processes under a fresh namespace (or attaches to a running graph,
-``--attach NS``), prints what it discovered and one answer from each node, records every
-topic below the namespace to ``<run>/bag/`` (and the service events to ``<run>/bag_services/``
-when introspection is on), runs the stages (``experiments.stages.run_graph``), writes the run
-folder (with ``foxglove_layout.json``, a Foxglove layout for the bag: ``reports.layout``) and
-prints the metrics, the mapping and, as its last line, the run folder. Learners that run
-in-process beside the graph are written into the same bag as they finish.
+``--attach NS``), prints what it discovered and one answer from each node, records the topics
+below the namespace to ``<run>/bag/`` (and the service events to ``<run>/bag_services/`` when
+introspection is on) with ``l3 record`` as a process of its own (``recording.record``, its
+default selection: every topic, the markers at 5 per second), runs the stages
+(``experiments.stages.run_graph``), writes the run folder (with ``foxglove_layout.json``, a
+Foxglove layout for the bag: ``reports.layout``) and prints the metrics, the mapping and, as
+its last line, the run folder. Learners that run in-process beside the graph publish their
+episodes on ``inprocess/episode_stats`` as they finish (latched), so the same bag holds them.
 """
 
 from __future__ import annotations
@@ -16,17 +18,20 @@ import os
 import time
 
 import yaml
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from l3_bringup.experiments.settings import Experiment
 from l3_bringup.reports.metrics import PAPER_TABLE2, format_table2
+from l3_msgs.msg import EpisodeStats
 
-RECORDED_TOPICS = (
+RECORDED_TOPICS = (  # what the recorder must have matched before the stages start
     "source/state",
     "source/action",
     "target/state",
     "target/action",
     "agent/episode_stats",
     "agent/status",
+    "inprocess/episode_stats",
 )
 SERVICE_EVENT_TOPICS = (  # Jazzy service introspection, one per service the stages call
     "source/step/_service_event",
@@ -42,8 +47,8 @@ def demo(exp: Experiment, *, runs_dir, attach: str | None = None, workers: int |
     from l3_bringup.experiments.graph import GraphClient, launch_graph, node_parameters
     from l3_bringup.experiments.stages import run_graph
     from l3_bringup.provenance import run_metadata
-    from l3_bringup.recording.bags import write_curves
-    from l3_bringup.recording.recorder import BagWriter, start_recorder, wait_until_quiet
+    from l3_bringup.recording.bags import episode_stats_records
+    from l3_bringup.recording.recorder import l3_typestore
     from l3_bringup.reports.layout import graph_layout
     from l3_bringup.reports.run_folder import algorithm_metrics, new_run_dir, write_run
 
@@ -68,28 +73,29 @@ def demo(exp: Experiment, *, runs_dir, attach: str | None = None, workers: int |
                 pids = [p.pid for p in graph.processes]
                 print(f"started {len(pids)} node processes under /{namespace} (pids {pids})", flush=True)
             client = GraphClient(namespace)
-            meta = run_metadata(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True))
-            bag = BagWriter(run_dir / "bag", meta)
-            services = BagWriter(run_dir / "bag_services", meta) if introspection != "off" else None
-            recorder, stop_recorder = start_recorder(namespace, bag, services_bag=services)
+            inprocess = client.caller.node.create_publisher(EpisodeStats, f"/{namespace}/inprocess/episode_stats",
+                                                            LATCHED)  # fmt: skip
+            store = l3_typestore()
 
             def record_inprocess(label: str, curves) -> None:  # a learner beside the graph, as it ends
-                write_curves(bag, f"/{namespace}/inprocess/episode_stats", exp.name, label, curves,
-                             recorder.get_clock().now().nanoseconds)  # fmt: skip
+                now = client.caller.node.get_clock().now().nanoseconds
+                for _, data in episode_stats_records(store, exp.name, label, curves, now):
+                    inprocess.publish(data)  # (serialised: the bag's bytes, as write_curves writes them)
 
+            meta = run_dir / "logs" / "bag_metadata.yaml"
+            settings = yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True)
+            meta.write_text(yaml.safe_dump(run_metadata(settings), allow_unicode=True))
+            recorder = None
             try:
                 for name in client.wait_for_graph():
                     print(f"  discovered {name}", flush=True)
                 _one_call_each(client, exp.settings)
-                _wait_for_recorder(recorder, namespace, with_service_events=introspection != "off")
+                recorder = _start_recorder(namespace, run_dir, meta, with_service_events=introspection != "off")
                 outputs = run_graph(exp, client, workers=workers, on_inprocess=record_inprocess)
-                wait_until_quiet(bag)
             finally:
-                stop_recorder()
+                if recorder is not None:
+                    _stop_recorder(recorder)
                 client.destroy()
-            for b in (bag, services):
-                if b is not None:
-                    print(f"recorded {sum(b.counts.values())} messages on {len(b.counts)} topics to {b.path}")
         doc = write_run(exp, outputs, run_dir, backend="graph")
         (run_dir / "foxglove_layout.json").write_text(
             graph_layout(namespace, exp.graph_labels, joints=exp.settings["target"]["domain"] == "humanoid")
@@ -103,24 +109,59 @@ def demo(exp: Experiment, *, runs_dir, attach: str | None = None, workers: int |
     return 0
 
 
-def _wait_for_recorder(recorder, namespace: str, timeout_s: float = 120.0, *, with_service_events: bool) -> None:
-    """Block until the recorder is subscribed and matched to every topic of the graph. The
-    recorder's thread runs at a low priority (it yields to the lockstep it records), so on a
-    busy machine discovery takes a while; ``PeerUnavailable`` names what is still unmatched."""
+# inprocess/episode_stats: every episode kept for a subscriber that joins late (a learner's 1000s)
+LATCHED = QoSProfile(depth=100_000, history=HistoryPolicy.KEEP_LAST, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
+
+
+def _start_recorder(namespace: str, run_dir, metadata, *, with_service_events: bool, timeout_s: float = 120.0):
+    """``l3 record`` for ``/<namespace>`` into ``<run>/bag`` (and ``bag_services``) as a process,
+    its output in ``<run>/logs/recorder.log``; returns once it has matched every topic of
+    ``RECORDED_TOPICS`` (and the service events'), or raises ``PeerUnavailable`` naming what it
+    did not match (its log's last line)."""
+    import subprocess
+    import sys
+
+    from l3_bringup.recording.record import READY
     from l3_common.service import PeerUnavailable
 
     names = RECORDED_TOPICS + (SERVICE_EVENT_TOPICS if with_service_events else ())
-    wanted = {f"/{namespace}/{t}" for t in names}
-    deadline = time.monotonic() + timeout_s
-    while True:
-        subs = recorder.subscriptions_by_topic
-        missing = sorted(t for t in wanted if t not in subs or subs[t].get_publisher_count() == 0)
-        if not missing:
-            return
-        if time.monotonic() >= deadline:
-            raise PeerUnavailable(f"the recorder did not match {missing} within {timeout_s:.0f} s (the machine "
-                                  "is busy, or those nodes publish nothing)")  # fmt: skip
+    args = [sys.executable, "-m", "l3_bringup.cli", "record", namespace, "--out", str(run_dir / "bag"),
+            "--metadata", str(metadata), *(a for t in names for a in ("--wait-for", t)),
+            "--wait-s", str(timeout_s)]  # fmt: skip
+    if with_service_events:
+        args += ["--services-out", str(run_dir / "bag_services")]
+    log_path = run_dir / "logs" / "recorder.log"
+    log = open(log_path, "w")  # noqa: SIM115 - closed by _stop_recorder
+    proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    proc.log, proc.log_path = log, log_path
+    deadline = time.monotonic() + timeout_s + 30
+    while READY not in log_path.read_text():
+        if proc.poll() is not None or time.monotonic() > deadline:
+            _stop_recorder(proc)
+            last = (log_path.read_text().strip().splitlines() or ["(no output)"])[-1]
+            raise PeerUnavailable(f"the recorder did not start: {last} (log: {log_path})")
         time.sleep(0.05)
+    return proc
+
+
+def _stop_recorder(proc, timeout_s: float = 60.0) -> None:
+    """SIGINT: the recorder records the tail until quiet, closes the bags and says what it
+    recorded (its lines printed here)."""
+    import signal
+    import subprocess
+
+    if proc.poll() is None:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+    proc.log.close()
+    for line in proc.log_path.read_text().splitlines():
+        if line.startswith("recorded "):
+            print(line, flush=True)
 
 
 def _one_call_each(client, settings: dict) -> None:

@@ -186,11 +186,21 @@ def episode_curves(paths: list[str | Path]) -> BagRead:
 
 def write_curves(bag, topic: str, experiment: str, label: str, curves: LearningCurves, stamp_ns: int) -> int:
     """Write ``curves`` into ``bag`` (a ``recorder.BagWriter``) as ``EpisodeStats``, one per episode index."""
-    store = bag.typestore
+    records = episode_stats_records(bag.typestore, experiment, label, curves, stamp_ns)
+    for t, data in records:
+        bag.write(topic, EPISODE_STATS, t, data)
+    return len(records)
+
+
+def episode_stats_records(store, experiment: str, label: str, curves: LearningCurves,
+                          stamp_ns: int) -> list[tuple[int, bytes]]:  # fmt: skip
+    """``curves`` as ``EpisodeStats`` messages, one per episode index: (stamp, CDR bytes) each,
+    for a bag or for a publisher of serialised messages (``l3 demo``'s in-process learners)."""
     msg_cls = store.types[EPISODE_STATS]
     header_cls, time_cls = store.types["std_msgs/msg/Header"], store.types["builtin_interfaces/msg/Time"]
     n, e = curves.returns.shape
     trials = np.arange(n, dtype=np.uint32)
+    out = []
     for k in range(e):
         t = stamp_ns + k
         msg = msg_cls(
@@ -204,8 +214,8 @@ def write_curves(bag, topic: str, experiment: str, label: str, curves: LearningC
             xi=curves.xi[:, k].astype(np.float64),
             heuristic_fraction=curves.heuristic_fraction[:, k].astype(np.float64),
         )
-        bag.write(topic, EPISODE_STATS, t, bytes(store.serialize_cdr(msg, EPISODE_STATS)))
-    return e
+        out.append((t, bytes(store.serialize_cdr(msg, EPISODE_STATS))))
+    return out
 
 
 def write_case_usage(bag, topic: str, experiment: str, label: str, case_base: str, stats: CaseStatistics,

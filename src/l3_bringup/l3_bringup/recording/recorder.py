@@ -7,14 +7,16 @@ serialisation, ``ros2msg`` schemas with nested definitions and fully qualified t
 an existing bag and stores the run configuration (settings, seeds, versions, git commit) in
 the bag's custom metadata.
 
-``start_recorder`` is the ROS side: a node that subscribes (raw CDR) to every topic below the
-namespace as it appears, with the QoS its publishers offer (best-effort for the simulators'
-observer topics, transient-local for the latched ``status``, as rosbag2 adapts), and hands
-each message to the writer with its receive time. It leaves out an action's own topics
-(``<action>/_action/feedback`` and ``_action/status``: progress, not results; what a job did is
-on ``episode_stats``) and keeps the service event topics (``<service>/_service_event``). Its
-spin thread runs at niceness ``RECORDER_NICENESS`` (19, the lowest), so that on a busy machine it yields
-the CPU to the lockstep it records.
+``start_recorder`` is the ROS side: a node that subscribes (raw CDR) to the topics below the
+namespace that its ``TopicSelection`` keeps, as they appear, with the QoS their publishers
+offer (best-effort for the simulators' observer topics, transient-local for the latched
+``status``, as rosbag2 adapts), and hands each message to the writer with its receive time
+(at most ``rate`` messages a second on a topic given one). It leaves out an action's own
+topics (``<action>/_action/feedback`` and ``_action/status``: progress, not results; what a job
+did is on ``episode_stats``) and keeps the service event topics (``<service>/_service_event``).
+Its spin thread runs at niceness ``RECORDER_NICENESS`` (19, the lowest), so that on a busy
+machine it yields the CPU to the lockstep it records. ``l3 record`` runs it as a process of its
+own, as ``ros2 bag record`` is (``recording.record``).
 """
 
 from __future__ import annotations
@@ -25,8 +27,10 @@ import os
 import re
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
@@ -157,10 +161,59 @@ def wait_until_quiet(bag: BagWriter, quiet_s: float = 0.5, timeout_s: float = 30
 RECORDER_NICENESS = 19  # the recorder's spin thread; the nodes it records run at 0
 
 
+@dataclass(frozen=True)
+class TopicSelection:
+    """Which topics below the namespace a recorder keeps, and how often (``ros2 bag record``'s
+    ``--regex``/``--exclude``, with the per-topic rate rosbag2 leaves to a throttle node).
+
+    Every pattern is a regular expression searched in the topic's name below the namespace
+    (``target/markers``). ``include``: a topic is kept if it matches one (empty: every topic);
+    ``exclude``: then dropped if it matches one; ``rates``: ``(pattern, hz)``, the first that
+    matches keeps at most ``hz`` messages a second of that topic (the first one after each
+    ``1 / hz`` s of receive time; 0: every message)."""
+
+    include: tuple[str, ...] = ()
+    exclude: tuple[str, ...] = ()
+    rates: tuple[tuple[str, float], ...] = ()
+
+    def __post_init__(self) -> None:
+        for pattern in (*self.include, *self.exclude, *(p for p, _ in self.rates)):
+            try:
+                re.compile(pattern)
+            except re.error as exc:
+                raise ValueError(f"topic pattern {pattern!r}: {exc}") from None
+        for pattern, hz in self.rates:
+            if not (np.isfinite(hz) and hz >= 0):
+                raise ValueError(f"rate of {pattern!r} must be >= 0 messages a second, got {hz!r}")
+
+    def keeps(self, topic: str) -> bool:
+        return (not self.include or any(re.search(p, topic) for p in self.include)) and not any(
+            re.search(p, topic) for p in self.exclude
+        )
+
+    def period_ns(self, topic: str) -> int:
+        """The least receive time between two kept messages of ``topic`` (0: keep every one)."""
+        hz = next((hz for pattern, hz in self.rates if re.search(pattern, topic)), 0.0)
+        return int(1e9 / hz) if hz > 0 else 0
+
+
+# what ``l3 demo`` and ``l3 record`` keep unless told otherwise: every topic (``l3 analyze`` reads
+# the episode statistics and the case usage, ``l3 replay`` and the views the states, actions and
+# poses), the 3D markers at a view rate (they are the largest messages, drawn at 20 per second)
+DEFAULT_SELECTION = TopicSelection(rates=((r"(^|/)markers$", 5.0),))
+
+
 def start_recorder(
-    namespace: str, bag: BagWriter, *, services_bag: BagWriter | None = None, context=None, period_s: float = 0.2
+    namespace: str,
+    bag: BagWriter,
+    *,
+    services_bag: BagWriter | None = None,
+    context=None,
+    period_s: float = 0.2,
+    selection: TopicSelection = DEFAULT_SELECTION,
 ):
-    """A recorder node for ``/<namespace>`` spinning in a thread; returns (node, stop).
+    """A recorder node for the topics of ``/<namespace>`` that ``selection`` keeps, spinning in
+    a thread; returns (node, stop).
 
     Service introspection events (``<pkg>/srv/<Srv>_Event``) go to ``services_bag`` (skipped
     without one): rosbags (0.11) cannot read a bag with ``srv`` types in it (its AnyReader
@@ -181,13 +234,20 @@ def start_recorder(
     def discover() -> None:
         for topic, types in node.get_topic_names_and_types():
             if topic.startswith(prefix) and topic not in subscribed and types and "/_action/" not in topic:
+                if not selection.keeps(topic[len(prefix) :]):
+                    continue
                 msgtype = types[0]
                 target = services_bag if "/srv/" in msgtype else bag
                 if target is None:
                     continue
+                period, kept = selection.period_ns(topic[len(prefix) :]), [-(2**62)]
 
-                def on_message(data, topic=topic, msgtype=msgtype, target=target):
-                    target.write(topic, msgtype, node.get_clock().now().nanoseconds, data)
+                def on_message(data, topic=topic, msgtype=msgtype, target=target, period=period, kept=kept):
+                    now = node.get_clock().now().nanoseconds
+                    if now - kept[0] < period:
+                        return
+                    kept[0] = now
+                    target.write(topic, msgtype, now, data)
 
                 qos = offered_qos(node.get_publishers_info_by_topic(topic))
                 subscribed[topic] = node.create_subscription(message_class(msgtype), topic, on_message, qos, raw=True)
