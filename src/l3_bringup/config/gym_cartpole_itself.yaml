@@ -16,7 +16,9 @@ source:                         # Stage 1: CartPole-v1 with SARSA(lambda)
     state_low: [-2.4, -3.0, -0.21, -3.5]
     state_high: [2.4, 3.0, 0.21, 3.5]
   episodes: 300
-  learner: {algorithm: sarsa_lambda, alpha: 0.5, lambda: 0.9, gamma: 0.99, epsilon: 0.01}
+  # epsilon 0.05: with 0.01, half the source trials settled on one push (about 10 steps an
+  # episode: greedy on values that start at 0 below every return); with 0.05 each learned it
+  learner: {algorithm: sarsa_lambda, alpha: 0.5, lambda: 0.9, gamma: 0.99, epsilon: 0.05}
   tile_coding: {num_tilings: 8, memory_size: 65536, num_actions: 2, tiles_per_dimension: 6}
   case_trial: -1
 
@@ -24,9 +26,11 @@ casebase:
   num_cases: 500
   construction: argmax
   best_q_variant: paper
-  similarity: manhattan
-  # Manhattan distance over the four variables in their own units: about one tile of each
-  threshold: 2.0
+  # Eq. 14's Gaussian similarity with a scope radius per variable (the four have unlike units):
+  # one tile width of each (the box over 6 tiles), a case answering at similarity >= 0.5
+  similarity: gaussian
+  scope: [0.8, 1.0, 0.07, 1.1667]
+  threshold: 0.5
 
 mapping:                        # Stage 2: Hebbian mapping CartPole -> CartPole
   learning_rate: 0.9
@@ -46,7 +50,7 @@ target:                         # Stage 3: CartPole-v1 again, learned from scrat
     state_low: [-2.4, -3.0, -0.21, -3.5]
     state_high: [2.4, 3.0, 0.21, 3.5]
   episodes: 300
-  learner: {algorithm: sarsa_lambda, alpha: 0.5, lambda: 0.9, gamma: 0.99, epsilon: 0.01}
+  learner: {algorithm: sarsa_lambda, alpha: 0.5, lambda: 0.9, gamma: 0.99, epsilon: 0.05}   # as the source
   tile_coding: {num_tilings: 8, memory_size: 65536, num_actions: 2, tiles_per_dimension: 6}
   projections: [[0, 1, 2, 3]]   # the identity: the same task
   schedule:
