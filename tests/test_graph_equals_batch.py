@@ -191,3 +191,27 @@ def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
         assert curves["L3-Q"].heuristic_fraction.max() > 0  # cases were retrieved and steered
     finally:
         client.destroy()
+
+
+def test_the_mapper_node_learns_the_state_mapping_the_batch_learns(l3_graph, ros_context):
+    """``learn_state_mapping`` through the mapper node (it steps the two simulator nodes) equals
+    the same stage on lockstep domains in-process: the same transitions, so the same choice and
+    the same scores; a goal's bad settings are refused with a Status."""
+    from l3_bringup.experiments.graph import GraphClient
+    from l3_bringup.experiments.outputs import learn_here
+    from l3_common.service import RemoteError
+
+    client = GraphClient("g", context=ros_context)
+    try:
+        client.wait_for_graph()
+        args = ("mountain_car_2d", "mountain_car_3d", {}, {"start": "fixed", "max_steps": 400}, 3000, 5, 7, 8)
+        through, here = client.learn_state_mapping(*args), learn_here(*args)
+        assert through.projections == here.projections and through.action_projection == here.action_projection
+        np.testing.assert_array_equal(through.action_maps, here.action_maps)
+        np.testing.assert_array_equal(through.scores, here.scores)
+        assert (through.target_transitions, through.source_transitions) == (3000, 3000)
+        assert sorted(through.projections) == [(0, 1), (2, 3)]
+        with pytest.raises(RemoteError, match=r"INVALID_ARGUMENT.*target_options_yaml must be a mapping"):
+            client.learn_state_mapping("mountain_car_2d", "mountain_car_3d", {}, [1, 2], 100, 5, 0, 4)
+    finally:
+        client.destroy()

@@ -32,6 +32,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/GetCaseUsage.srv"
   "action/RunJob.action"
   "action/LearnMapping.action"
+  "action/LearnStateMapping.action"
   DEPENDENCIES std_msgs action_msgs
 )
 

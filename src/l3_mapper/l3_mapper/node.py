@@ -16,6 +16,15 @@ Actions (relative to the node's namespace):
         learning_rate, bias, iterations, activation or parallel for that goal; what it leaves
         out takes the parameter of that name.
 
+    learn_state_mapping (l3_msgs/action/LearnStateMapping): learn which target variables each
+        case is compared with and which target actions take cases, by regression scoring over
+        random-action episodes of both simulators (``l3_mapper.core.state_mapping``; the goal
+        names the domains, their options, the transitions of each, the models' degree, the
+        copies stepped at once and the seed). One learning (of either kind) at a time.
+        Feedback: transitions done of both tasks; result: the projections, each target action's
+        projection, the action maps, the scores and the transitions used, or the Status saying
+        why there are none.
+
 Services (relative to the node's namespace):
     map (l3_msgs/srv/MapAction): the source action of one target action.
     get_table (l3_msgs/srv/GetMappingTable): the learned mapping with its weights.
@@ -55,9 +64,17 @@ from l3_common.lifecycle import spin_node
 from l3_common.limits import MAX_MAPPING_ITERATIONS, MAX_TRIALS
 from l3_common.parameters import Spec, declare, namespace_name
 from l3_common.service import declare_service_introspection, failure_status, guarded
-from l3_mapper.conversions import hebbian_settings, mapping_message
+from l3_mapper.conversions import (
+    MAX_DEGREE,
+    MAX_TRANSITIONS,
+    domain_options,
+    hebbian_settings,
+    mapping_message,
+    state_mapping_result,
+)
 from l3_mapper.core import ACTIVATIONS, AFTER_RESET, VelocityChangeProbe, learn_mapping
-from l3_msgs.action import LearnMapping
+from l3_mapper.core.state_mapping import learn_state_mapping
+from l3_msgs.action import LearnMapping, LearnStateMapping
 from l3_msgs.msg import Status
 from l3_msgs.srv import GetMappingTable, MapAction
 
@@ -123,6 +140,14 @@ class MapperNode(Node):
             callback_group=ReentrantCallbackGroup(),
             cancel_callback=lambda _request: CancelResponse.ACCEPT,
         )
+        self._learn_state = ActionServer(
+            self,
+            LearnStateMapping,
+            "learn_state_mapping",
+            self._on_learn_state,
+            callback_group=ReentrantCallbackGroup(),
+            cancel_callback=lambda _request: CancelResponse.ACCEPT,
+        )
         declare_service_introspection(self)
 
     # -- learn (action) --------------------------------------------------------------------
@@ -184,6 +209,63 @@ class MapperNode(Node):
         self.get_logger().info(f"learned mapping {mapping.table()}")
         return mapping_message(mapping, *self._domains)
 
+    # -- learn_state_mapping (action) ------------------------------------------------------
+    def _on_learn_state(self, goal_handle) -> LearnStateMapping.Result:
+        result = LearnStateMapping.Result()
+        if not self._busy.acquire(blocking=False):
+            result.status = Status(code=Status.FAILED_PRECONDITION,
+                                   message="learn_state_mapping: a mapping is being learned")  # fmt: skip
+            goal_handle.abort()
+            return result
+        try:
+            state_mapping_result(self._learn_state_goal(goal_handle), result)
+            goal_handle.succeed()
+        except _Cancelled:
+            result.status = Status(code=Status.OK, message="learn_state_mapping: cancelled")
+            goal_handle.canceled()
+        except Exception as exc:
+            result.status = failure_status(self, "learn_state_mapping", exc)
+            goal_handle.abort()
+        finally:
+            self._busy.release()
+        return result
+
+    def _learn_state_goal(self, goal_handle):
+        goal = goal_handle.request
+        if not goal.source_domain or not goal.target_domain:
+            raise ValueError("source_domain and target_domain are required")
+        transitions, degree = int(goal.transitions) or 10_000, int(goal.degree) or 5
+        copies, seed = int(goal.copies) or 16, int(goal.seed)
+        if transitions > MAX_TRANSITIONS or degree > MAX_DEGREE or copies > MAX_TRIALS:
+            raise ValueError(f"transitions <= {MAX_TRANSITIONS}, degree <= {MAX_DEGREE} and copies <= {MAX_TRIALS}, "
+                             f"got {transitions}, {degree}, {copies}")  # fmt: skip
+        p = self.get_parameter
+        sides = (("source", goal.source_domain, goal.source_options_yaml),
+                 ("target", goal.target_domain, goal.target_options_yaml))  # fmt: skip
+        sims = [SimClient(self._caller, p(f"{side}_sim").value, domain, copies, seed,
+                          options=domain_options(text, side)) for side, domain, text in sides]  # fmt: skip
+        for sim in sims:  # both there, or UNAVAILABLE now
+            sim.wait(p("peer_wait_s").value)
+        last = [0.0]
+
+        def progress(done: int, total: int) -> None:
+            if goal_handle.is_cancel_requested or not self.context.ok():
+                raise _Cancelled
+            now = time.monotonic()
+            if now - last[0] >= FEEDBACK_PERIOD_S or done == total:
+                last[0] = now
+                goal_handle.publish_feedback(LearnStateMapping.Feedback(transitions_done=done,
+                                                                        transitions_total=total))  # fmt: skip
+
+        try:
+            learned = learn_state_mapping(sims[0], sims[1], transitions, degree, seed, progress=progress)
+        finally:
+            for sim in sims:
+                sim.release()
+        self.get_logger().info(f"learned state mapping: projections {learned.projections}, "
+                               f"action projection {learned.action_projection}")  # fmt: skip
+        return learned
+
     # -- queries (services) ----------------------------------------------------------------
     def _learned(self):
         if self.mapping is None:
@@ -208,6 +290,7 @@ class MapperNode(Node):
 
     def destroy_node(self) -> None:
         self._learn.destroy()
+        self._learn_state.destroy()
         self._caller.destroy()
         super().destroy_node()
 

@@ -27,7 +27,7 @@ from l3_casebase.core import CaseBase
 from l3_common.caller import ServiceCaller
 from l3_common.lifecycle import PARENT_PID_ENV
 from l3_common.shm import clean_stale_shm
-from l3_msgs.action import LearnMapping, RunJob
+from l3_msgs.action import LearnMapping, LearnStateMapping, RunJob
 from l3_msgs.srv import DescribeCaseBase, ListCases, ResetDomain
 
 NODES = (  # (package, executable, namespace below the graph's, node name)
@@ -147,7 +147,8 @@ class GraphClient:
     def wait_for_graph(self, timeout_s: float = 30.0) -> list[str]:
         """Block until every node's first service or action is discoverable; return their names."""
         services = [(ListCases, "casebase", "list"), (ResetDomain, "source", "reset"), (ResetDomain, "target", "reset")]
-        actions = [(RunJob, "agent", "run_job"), (LearnMapping, "mapper", "learn")]
+        actions = [(RunJob, "agent", "run_job"), (LearnMapping, "mapper", "learn"),
+                   (LearnStateMapping, "mapper", "learn_state_mapping")]  # fmt: skip
         for srv, sub, name in services:
             self.caller.wait_for(srv, self.service(sub, name), timeout_s)
         for action, sub, name in actions:
@@ -195,6 +196,27 @@ class GraphClient:
             overrides_yaml=yaml.safe_dump(overrides) if overrides else "",
         )
         return self.caller.send_goal(LearnMapping, self.service("mapper", "learn"), goal).result().mapping
+
+    def learn_state_mapping(self, source_domain: str, target_domain: str, source_options: dict,
+                            target_options: dict, transitions: int, degree: int, seed: int, copies: int):  # fmt: skip
+        """The state mapping learned by the mapper's ``learn_state_mapping`` action (the mapper
+        steps both simulator nodes), as the core's ``StateMapping``; the arguments are
+        ``outputs.learn_here``'s."""
+        from l3_mapper.conversions import state_mapping_of_result
+
+        goal = LearnStateMapping.Goal(
+            source_domain=source_domain,
+            target_domain=target_domain,
+            source_options_yaml=yaml.safe_dump(source_options) if source_options else "",
+            target_options_yaml=yaml.safe_dump(target_options) if target_options else "",
+            transitions=transitions,
+            degree=degree,
+            copies=copies,
+            seed=seed,
+        )
+        return state_mapping_of_result(
+            self.caller.send_goal(LearnStateMapping, self.service("mapper", "learn_state_mapping"), goal).result()
+        )
 
     def insert_case_base(self, cb: CaseBase) -> None:
         """Put an in-process case base into the case-base node (under its own name)."""

@@ -54,17 +54,16 @@ def assemble_outputs(exp: Experiment, source, mapping, jobs: list, curves: dict[
 STATE_MAPPING_COPIES = 16  # lockstep copies of each task the state-mapping stage steps
 
 
-def learned_state_mapping(exp: Experiment, timings: dict[str, float]) -> dict | None:
+def learned_state_mapping(exp: Experiment, timings: dict[str, float], learn=None) -> dict | None:
     """The state mapping of ``l3_mapper.core.state_mapping`` for an experiment with ``auto``
-    projections (None without), from the ``state_mapping`` settings, on this machine's cores
-    whichever backend runs the learners (a lockstep domain of each task): its projections,
-    action projection, action maps, scores and the transitions it took of each task (the
-    target ones are target experience the curves do not count). Timed into ``timings``
-    (``state_mapping_s``); the choice is printed."""
+    projections (None without), from the ``state_mapping`` settings (``state_mapping_of``):
+    its projections, action projection, action maps, scores and the transitions it took of
+    each task (the target ones are target experience the curves do not count). Timed into
+    ``timings`` (``state_mapping_s``); the choice is printed."""
     if not exp.learns_state_mapping:
         return None
     t0 = time.perf_counter()
-    learned = state_mapping_of(exp)
+    learned = state_mapping_of(exp, learn)
     timings["state_mapping_s"] = time.perf_counter() - t0
     names = learned["target_state_names"]
     read = " and ".join("(" + ", ".join(names[i] for i in p) + ")" for p in learned["projections"])
@@ -73,29 +72,46 @@ def learned_state_mapping(exp: Experiment, timings: dict[str, float]) -> dict | 
     return learned
 
 
-def state_mapping_of(exp: Experiment) -> dict:
-    """``learned_state_mapping``'s stage itself, whether or not a learner asks for ``auto``."""
-    from l3_mapper.core.state_mapping import learn_state_mapping
+def state_mapping_of(exp: Experiment, learn=None) -> dict:
+    """``learned_state_mapping``'s stage itself, whether or not a learner asks for ``auto``:
+    ``learn(source_domain, target_domain, source_options, target_options, transitions, degree,
+    seed, copies)`` gives the ``StateMapping`` (default ``learn_here``, lockstep domains of this
+    process; the graph's: ``GraphClient.learn_state_mapping``, the mapper node stepping the
+    simulator nodes — the same transitions, the same mapping)."""
     from l3_sim.core import make_domain
 
     s = exp.settings
     sm = s.get("state_mapping") or {}
     seed = int(sm.get("seed", int(s["seed"]) + 3))
+    options = [s[stage].get("domain_options") or {} for stage in ("source", "target")]
+    learned = (learn or learn_here)(s["source"]["domain"], s["target"]["domain"], *options,
+                                    int(sm.get("transitions", 10_000)), int(sm.get("degree", 5)), seed,
+                                    STATE_MAPPING_COPIES)  # fmt: skip
+    source, target = (make_domain(s[stage]["domain"], 1, seed, **o)
+                      for stage, o in zip(("source", "target"), options, strict=True))  # fmt: skip
+    try:
+        names = {"source_state_names": list(source.state_names), "target_state_names": list(target.state_names),
+                 "target_action_names": list(target.action_names)}  # fmt: skip
+    finally:
+        for domain in (source, target):
+            getattr(domain, "close", lambda: None)()
+    return {**learned.to_dict(), **names}
+
+
+def learn_here(source_domain: str, target_domain: str, source_options: dict, target_options: dict,
+               transitions: int, degree: int, seed: int, copies: int):  # fmt: skip
+    """``learn_state_mapping`` on ``copies`` lockstep copies of each domain in this process."""
+    from l3_mapper.core.state_mapping import learn_state_mapping
+    from l3_sim.core import make_domain
+
     made = []
     try:
-        for stage in ("source", "target"):
-            made.append(
-                make_domain(s[stage]["domain"], STATE_MAPPING_COPIES, seed, **(s[stage].get("domain_options") or {}))
-            )
-        learned = learn_state_mapping(
-            made[0], made[1], int(sm.get("transitions", 10_000)), int(sm.get("degree", 5)), seed
-        )
-        names = {"source_state_names": list(made[0].state_names), "target_state_names": list(made[1].state_names),
-                 "target_action_names": list(made[1].action_names)}  # fmt: skip
+        for domain, options in ((source_domain, source_options), (target_domain, target_options)):
+            made.append(make_domain(domain, copies, seed, **options))
+        return learn_state_mapping(made[0], made[1], transitions, degree, seed)
     finally:
         for domain in made:
             getattr(domain, "close", lambda: None)()
-    return {**learned.to_dict(), **names}
 
 
 def _case_bases_of(jobs: list) -> dict[str, str]:

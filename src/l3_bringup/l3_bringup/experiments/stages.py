@@ -125,7 +125,7 @@ def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: 
         for t, i in zip(mapping_msg.target_actions, mapping_msg.target_to_source, strict=True)
     }
     timings["mapping_s"] = time.perf_counter() - t0
-    learned = learned_state_mapping(exp, timings)
+    learned = learned_state_mapping(exp, timings, learn=client.learn_state_mapping)  # (the mapper node's)
     t0 = time.perf_counter()
     transfers, record = value_baselines(exp, local_source, mapping_msg.target_to_source)
     returns, steps, local_curves = {}, {}, {}

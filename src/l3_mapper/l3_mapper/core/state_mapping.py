@@ -75,15 +75,16 @@ class StateMapping:
         }
 
 
-def rollout_transitions(domain, count: int, seed: int) -> Transitions:
-    """``count`` transitions of a lockstep ``domain`` (``reset``/``step`` over N copies) along
-    episodes of uniformly random actions from its own starts: (state, action, the state the
-    step reached), the reached state before any restart."""
+def rollout_transitions(domain, count: int, seed: int, progress=None) -> Transitions:
+    """``count`` transitions of a lockstep ``domain`` (``reset``/``step`` over N copies, in
+    process or a simulator node's client) along episodes of uniformly random actions from its
+    own starts: (state, action, the state the step reached), the reached state before any
+    restart. ``progress(n)`` is told each step's ``n`` new transitions."""
     if count < 1:
         raise ValueError("count must be >= 1")
     rng = np.random.default_rng(seed)
-    n, k = domain.num_trials, len(domain.action_names)
     states = np.asarray(domain.reset(seed).states, dtype=np.float64)
+    n, k = domain.num_trials, len(domain.action_names)  # (a node's client knows its actions after a reset)
     parts: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
     got = 0
     while got < count:
@@ -92,6 +93,8 @@ def rollout_transitions(domain, count: int, seed: int) -> Transitions:
         parts.append((states, actions, np.asarray(result.final_states, dtype=np.float64)))
         states = np.asarray(result.states, dtype=np.float64)
         got += n
+        if progress is not None:
+            progress(n)
     s, a, s2 = (np.concatenate(x)[:count] for x in zip(*parts, strict=True))
     return Transitions(s, a.astype(np.int64), s2)
 
@@ -132,14 +135,24 @@ def _scale(domain, data: Transitions) -> np.ndarray:
     return np.where(np.isfinite(scale) & (scale > 0), scale, spread)
 
 
-def learn_state_mapping(source, target, count: int = 10_000, degree: int = 5, seed: int = 0) -> StateMapping:
+def learn_state_mapping(source, target, count: int = 10_000, degree: int = 5, seed: int = 0,
+                        progress=None) -> StateMapping:  # fmt: skip
     """The state mapping target -> source by regression scoring (module docstring): ``source``
     and ``target`` are lockstep domains, ``count`` transitions of each, the models of polynomial
-    ``degree``; deterministic in ``seed``. (``count``: with 2000 the 3D car's actions were read
+    ``degree``; deterministic in ``seed``; ``progress(done, total)`` after each step of either
+    task (its transitions of both). (``count``: with 2000 the 3D car's actions were read
     on the wrong axis on most seeds, a push of 0.001 in a velocity range of 0.14 lost in the
     estimate of the offsets; with 10 000 and 40 000 on none of 10.)"""
-    src = rollout_transitions(source, count, seed)
-    tgt = rollout_transitions(target, count, seed + 1)
+    done = [0]
+
+    def stepped(n: int) -> None:
+        done[0] += n
+        if progress is not None:
+            progress(min(done[0], 2 * count), 2 * count)
+
+    src = rollout_transitions(source, count, seed, stepped)
+    done[0] = count  # (a last step's copies beyond count are not kept)
+    tgt = rollout_transitions(target, count, seed + 1, stepped)
     model = TransitionModel.fit(src, len(source.action_names), degree)
     candidates = candidate_projections(len(target.state_names), len(source.state_names))
     scale = _scale(target, tgt)
