@@ -53,7 +53,9 @@ def test_mapper_answers_while_learning_and_a_cancelled_goal_keeps_the_old_mappin
                 t0 = time.perf_counter()
                 c.call(srv, f"/act1/mapper/{name}", request)
                 latencies.append(time.perf_counter() - t0)
-        assert max(latencies) < 0.1, latencies
+        # answered while the goal runs (a blocked node would answer after the whole 1e8-iteration
+        # goal, minutes): a bound far from both, not a speed figure (a busy machine stretches it)
+        assert max(latencies) < 2.0, latencies
         second = c.send_goal(LearnMapping, "/act1/mapper/learn", mc_learn_goal(2, iterations=10)).result(check=False)
         assert second.status.code == Status.FAILED_PRECONDITION and "being learned" in second.status.message
         pending.cancel()
