@@ -97,6 +97,17 @@ def fmt_spread(d: dict, scale: float = 1.0, digits: int = 0) -> str:
     return f"{f.format(d['median'] / scale)} (best {f.format(d['best'] / scale)}, worst {f.format(d['worst'] / scale)})"
 
 
+def in_own_process(section, *args):
+    """``section(*args)`` in a fresh process of its own (spawned; the compiled kernels come from
+    the on-disk cache the sections before it filled), so that the peak RSS it reports is its
+    own, not the largest of every section this process ran before it."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(1, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return pool.submit(section, *args).result()
+
+
 def table2(overrides: dict, reruns: int) -> dict:
     """The Table-2 experiment as ``l3 reproduce table2`` runs it, timed by its own stage timings.
 
@@ -690,7 +701,7 @@ def main(argv: list[str] | None = None) -> int:
         "acrobot": lambda: acrobot(z.repeats, z.acrobot_episodes),
         "cartpole": lambda: gymnasium_cartpole(z.repeats, z.cartpole_episodes),
         "live": lambda: live_view(z.repeats, z.live_seconds),
-        "table2": lambda: table2(z.table2_overrides, z.table2_reruns),
+        "table2": lambda: in_own_process(table2, z.table2_overrides, z.table2_reruns),
         "humanoid": lambda: humanoid(z.repeats, z.humanoid_seconds),
         "graph": lambda: graph(*z.graph),
     }
@@ -717,7 +728,7 @@ def main(argv: list[str] | None = None) -> int:
     live = sections["live"]()
     episodes = z.table2_overrides["target"]["episodes"]
     log(f"Table-2 experiment, {episodes} target episodes ...")
-    t2 = sections["table2"]()  # before the humanoid, which would raise the peak RSS
+    t2 = sections["table2"]()  # (its own process: its own peak RSS)
     hum = sections["humanoid"]()
     g = {} if args.no_graph else sections["graph"]()
     log("an experiment's trials as Ray shards (bench/ray_shards.py, its own process and table) ...")

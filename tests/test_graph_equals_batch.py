@@ -28,7 +28,7 @@ def small_experiment():
     )
 
 
-def assert_targets_equal(client, exp, case_base, mapping, transfers=None) -> dict:
+def assert_targets_equal(client, exp, case_base, mapping, transfers=None, state_mapping=None) -> dict:
     """Every target learner through the graph and in-process: the same episodes and case
     statistics (and those stored in the case-base node); the graph's curves."""
     from l3_bringup.experiments import inprocess
@@ -36,7 +36,7 @@ def assert_targets_equal(client, exp, case_base, mapping, transfers=None) -> dic
 
     out = {}
     for label in exp.labels:
-        job = exp.target_job(label, transfers)
+        job = exp.target_job(label, transfers, state_mapping)
         out[label] = curves_of(client.run_job(exp.name, "target", job))
         batch_target = inprocess.run_target(job, case_base, mapping, progress=False)
         np.testing.assert_array_equal(out[label].returns, batch_target.returns, err_msg=label)
@@ -161,6 +161,7 @@ def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
         "source": {"episodes": 5, "domain_options": {"max_steps": 400}},
         "mapping": {"iterations": 10000},
         "target": {"episodes": 2, "domain_options": {"episode_s": 1.0}},
+        "state_mapping": {"transitions": 800},
     }))  # fmt: skip
     s = exp.settings
     for ns in ("/h/source", "/h/target"):
@@ -187,7 +188,14 @@ def test_graph_equals_batch_for_the_humanoid(graph, ros_context):
         )
         np.testing.assert_array_equal(graph_map.target_to_source, batch_map.target_to_source)
 
-        curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source)
+        # L3-Q [auto]'s state mapping: learned by the mapper node stepping the two simulators
+        # (the humanoid's options passed on) as in process
+        from l3_bringup.experiments.outputs import state_mapping_of
+
+        assert "L3-Q [auto]" in exp.labels
+        through = state_mapping_of(exp, client.learn_state_mapping)
+        assert through == state_mapping_of(exp)
+        curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source, state_mapping=through)
         assert curves["L3-Q"].heuristic_fraction.max() > 0  # cases were retrieved and steered
     finally:
         client.destroy()
