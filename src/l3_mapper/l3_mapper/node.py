@@ -150,25 +150,50 @@ class MapperNode(Node):
         )
         declare_service_introspection(self)
 
-    # -- learn (action) --------------------------------------------------------------------
-    def _on_learn(self, goal_handle) -> LearnMapping.Result:
-        result = LearnMapping.Result()
+    # -- learn and learn_state_mapping (actions) ---------------------------------------------
+    def _run_goal(self, goal_handle, name: str, result, fill, cancelled: str):
+        """One learning goal of either action, one at a time (``_busy``): ``fill(goal_handle,
+        result)`` does the work; a cancel ends it with OK and ``cancelled`` said, an error with
+        its Status."""
         if not self._busy.acquire(blocking=False):
-            result.status = Status(code=Status.FAILED_PRECONDITION, message="learn: a mapping is being learned")
+            result.status = Status(code=Status.FAILED_PRECONDITION, message=f"{name}: a mapping is being learned")
             goal_handle.abort()
             return result
         try:
-            result.mapping = self._learn_goal(goal_handle)
+            fill(goal_handle, result)
             goal_handle.succeed()
         except _Cancelled:
-            result.status = Status(code=Status.OK, message="learn: cancelled; the previous mapping is kept")
+            result.status = Status(code=Status.OK, message=f"{name}: {cancelled}")
             goal_handle.canceled()
         except Exception as exc:
-            result.status = failure_status(self, "learn", exc)
+            result.status = failure_status(self, name, exc)
             goal_handle.abort()
         finally:
             self._busy.release()
         return result
+
+    def _progress(self, goal_handle, feedback):
+        """A core's ``progress(done, total)`` for a goal: raises ``_Cancelled`` once a cancel is
+        asked (or the node is shutting down), publishes ``feedback(done, total)`` at most every
+        ``FEEDBACK_PERIOD_S`` and at the end."""
+        last = [0.0]
+
+        def progress(done: int, total: int) -> None:
+            if goal_handle.is_cancel_requested or not self.context.ok():
+                raise _Cancelled
+            now = time.monotonic()
+            if now - last[0] >= FEEDBACK_PERIOD_S or done == total:
+                last[0] = now
+                goal_handle.publish_feedback(feedback(done, total))
+
+        return progress
+
+    def _on_learn(self, goal_handle) -> LearnMapping.Result:
+        def fill(handle, result):
+            result.mapping = self._learn_goal(handle)
+
+        return self._run_goal(goal_handle, "learn", LearnMapping.Result(), fill,
+                              "cancelled; the previous mapping is kept")  # fmt: skip
 
     def _learn_goal(self, goal_handle):
         goal = goal_handle.request
@@ -183,15 +208,8 @@ class MapperNode(Node):
         for sim in (source, target):  # both there, or UNAVAILABLE now
             sim.wait(p("peer_wait_s").value)
         after_reset = p("after_reset").value
-        last = [0.0]
-
-        def progress(done: int, total: int) -> None:
-            if goal_handle.is_cancel_requested or not self.context.ok():
-                raise _Cancelled
-            now = time.monotonic()
-            if now - last[0] >= FEEDBACK_PERIOD_S or done == total:
-                last[0] = now
-                goal_handle.publish_feedback(LearnMapping.Feedback(iterations_done=done, iterations_total=total))
+        progress = self._progress(goal_handle, lambda done, total: LearnMapping.Feedback(
+            iterations_done=done, iterations_total=total))  # fmt: skip
 
         try:
             mapping = learn_mapping(
@@ -209,26 +227,11 @@ class MapperNode(Node):
         self.get_logger().info(f"learned mapping {mapping.table()}")
         return mapping_message(mapping, *self._domains)
 
-    # -- learn_state_mapping (action) ------------------------------------------------------
     def _on_learn_state(self, goal_handle) -> LearnStateMapping.Result:
-        result = LearnStateMapping.Result()
-        if not self._busy.acquire(blocking=False):
-            result.status = Status(code=Status.FAILED_PRECONDITION,
-                                   message="learn_state_mapping: a mapping is being learned")  # fmt: skip
-            goal_handle.abort()
-            return result
-        try:
-            state_mapping_result(self._learn_state_goal(goal_handle), result)
-            goal_handle.succeed()
-        except _Cancelled:
-            result.status = Status(code=Status.OK, message="learn_state_mapping: cancelled")
-            goal_handle.canceled()
-        except Exception as exc:
-            result.status = failure_status(self, "learn_state_mapping", exc)
-            goal_handle.abort()
-        finally:
-            self._busy.release()
-        return result
+        def fill(handle, result):
+            state_mapping_result(self._learn_state_goal(handle), result)
+
+        return self._run_goal(goal_handle, "learn_state_mapping", LearnStateMapping.Result(), fill, "cancelled")
 
     def _learn_state_goal(self, goal_handle):
         goal = goal_handle.request
@@ -246,16 +249,8 @@ class MapperNode(Node):
                           options=domain_options(text, side)) for side, domain, text in sides]  # fmt: skip
         for sim in sims:  # both there, or UNAVAILABLE now
             sim.wait(p("peer_wait_s").value)
-        last = [0.0]
-
-        def progress(done: int, total: int) -> None:
-            if goal_handle.is_cancel_requested or not self.context.ok():
-                raise _Cancelled
-            now = time.monotonic()
-            if now - last[0] >= FEEDBACK_PERIOD_S or done == total:
-                last[0] = now
-                goal_handle.publish_feedback(LearnStateMapping.Feedback(transitions_done=done,
-                                                                        transitions_total=total))  # fmt: skip
+        progress = self._progress(goal_handle, lambda done, total: LearnStateMapping.Feedback(
+            transitions_done=done, transitions_total=total))  # fmt: skip
 
         try:
             learned = learn_state_mapping(sims[0], sims[1], transitions, degree, seed, progress=progress)
