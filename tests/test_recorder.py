@@ -132,3 +132,35 @@ def test_l3_record_is_a_process_that_keeps_what_its_selection_says(graph, caller
     assert set(counts) == {"/recp/source/state", "/recp/source/action"}  # no target, no markers
     assert counts["/recp/source/action"] == steps  # every action message
     assert 2 <= counts["/recp/source/state"] <= 4 * elapsed + 2  # the state at most 4 a second
+
+
+def test_l3_record_closes_its_bag_when_its_parent_dies(domain_id, tmp_path):
+    """A parent that names itself in L3_PARENT_PID (as l3 demo does) killed with SIGKILL: the
+    recorder stops as on SIGTERM, and its bag is complete (metadata.yaml written, readable)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    bag = tmp_path / "bag"
+    parent = f"""
+import os, subprocess, sys, time
+env = {{**os.environ, "L3_PARENT_PID": str(os.getpid())}}
+subprocess.Popen([sys.executable, "-m", "l3_bringup.cli", "record", "orphan", "--out", {str(bag)!r}], env=env)
+time.sleep(600)
+"""
+    proc = subprocess.Popen([sys.executable, "-c", parent], start_new_session=True)
+    try:
+        wait_until(lambda: (bag / "metadata.yaml").exists() or list(bag.glob("*.mcap")), 60, message="the bag opened")
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        wait_until(lambda: (bag / "metadata.yaml").is_file(), 30, message="the bag closed")
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    from rosbags.rosbag2 import Reader
+
+    with Reader(bag) as reader:
+        assert reader.message_count == 0  # (nothing published under /orphan: an empty, complete bag)

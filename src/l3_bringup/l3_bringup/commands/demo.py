@@ -123,6 +123,7 @@ def _start_recorder(namespace: str, run_dir, metadata, *, with_service_events: b
     import sys
 
     from l3_bringup.recording.record import READY
+    from l3_common.lifecycle import PARENT_PID_ENV
     from l3_common.service import PeerUnavailable
 
     names = RECORDED_TOPICS + (SERVICE_EVENT_TOPICS if with_service_events else ())
@@ -133,7 +134,8 @@ def _start_recorder(namespace: str, run_dir, metadata, *, with_service_events: b
         args += ["--services-out", str(run_dir / "bag_services")]
     log_path = run_dir / "logs" / "recorder.log"
     log = open(log_path, "w")  # noqa: SIM115 - closed by _stop_recorder
-    proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    env = {**os.environ, PARENT_PID_ENV: str(os.getpid())}  # it stops (and closes the bag) if this process dies
+    proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, env=env)
     proc.log, proc.log_path = log, log_path
     deadline = time.monotonic() + timeout_s + 30
     while READY not in log_path.read_text():

@@ -6,7 +6,8 @@
 records the topics below ``/NAMESPACE`` that the selection keeps (``recorder.TopicSelection``;
 by default ``recorder.DEFAULT_SELECTION``: every topic, the markers at 5 per second; a
 ``--rate`` goes before the default rates, ``--rate 'markers$=0'`` keeps every marker) into a
-rosbag2 MCAP bag, until SIGINT or SIGTERM; then it goes on until no message has arrived for
+rosbag2 MCAP bag, until SIGINT or SIGTERM (or the death of a parent that named itself in
+``L3_PARENT_PID``, as ``l3 demo`` does); then it goes on until no message has arrived for
 ``--quiet-s`` (the tail of a run is in the bag), closes the bag and prints what it recorded.
 The whole process runs at niceness ``RECORDER_NICENESS``: it yields the CPU to the graph it
 records, and it shares no interpreter (no GIL) with the process that drives the graph.
@@ -60,6 +61,9 @@ def record(namespace: str, out: Path, selection: TopicSelection, *, services_out
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    from l3_common.lifecycle import die_with_parent
+
+    die_with_parent()  # (a parent that names itself in L3_PARENT_PID: its death is a SIGTERM, a clean stop)
     meta = yaml.safe_load(Path(metadata).read_text()) if metadata else {}
     if not isinstance(meta, dict):
         raise ValueError(f"--metadata {metadata}: a YAML mapping of strings, got {type(meta).__name__}")
