@@ -511,8 +511,13 @@ def humanoid(repeats: int = 3, seconds: float = 10.0) -> dict:
     """
     from l3_agent.core.job import execute
 
-    small = {"trials": 30, "source": {"episodes": 100}, "mapping": {"iterations": 2000, "parallel": 10},
-             "target": {"episodes": 1, "domain_options": {"episode_s": seconds}}}  # fmt: skip
+    small = {
+        "trials": 30,
+        "source": {"episodes": 100},
+        "mapping": {"iterations": 2000, "parallel": 10},
+        "target": {"episodes": 1, "domain_options": {"episode_s": seconds}},
+        "algorithms": ["Q-learning", "HAQL", "L3-Q"],
+    }  # fmt: skip  (the docstring's three, not the variants)
     exp = Experiment(load_experiment("humanoid", small))
     outputs = run_inprocess(exp, progress=False)  # the case bases and mapping L3-Q retrieves from
     mapping = mapping_indices(exp, outputs.mapping)

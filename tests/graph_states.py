@@ -2,13 +2,15 @@
 
 Rules lease, reset, step and release the source simulator, build, insert, query, describe,
 export and import case bases, map target actions, cancel a RunJob goal of the agent (which then
-runs the next one to its end), and kill the case-base node (SIGKILL, then started again on the
-same database), in generated orders with generated payloads, valid ones
-and broken ones. ``GraphModel`` is what the graph must hold by then — who holds the lease, the
-simulator's domain and trial count, every stored case base's size, every exported file — and
-each rule checks the answer against it (OK exactly where the model says the request is valid,
-the documented refusal where it says not); after every rule, every node process is alive.
-Every answer is a documented Status code (never INTERNAL, never none: a hang raises).
+runs the next one to its end), kill the target simulator under a running RunJob (the goal must
+end, failed with UNAVAILABLE; the simulator started again, the next goal runs to its end), and
+kill the case-base node (SIGKILL, then started again on the same database), in generated orders
+with generated payloads, valid ones and broken ones. ``GraphModel`` is what the graph must hold
+by then — who holds the lease, the simulator's domain and trial count, every stored case base's
+size, every exported file — and each rule checks the answer against it (OK exactly where the
+model says the request is valid, the documented refusal where it says not); after every rule,
+every node process is alive. Every answer is a documented Status code (never INTERNAL, never
+none: a hang raises).
 
 The payloads are drawn mostly valid for the model's current state (the lease holder steps with
 one in-range action per trial), so most ``step`` and ``map`` requests get past their
@@ -74,23 +76,34 @@ class GraphRig:
         self.model.count(sub, code)
         return response
 
-    def restart(self, index: int) -> None:
-        """SIGKILL node process ``index`` and start it again with the same arguments and log."""
+    def restart(self, index: int, *, wait_answer: bool = True) -> None:
+        """SIGKILL node process ``index`` and start it again with the same arguments and log
+        (``wait_answer``: until the case-base node, the only one restarted so, answers)."""
         proc = self.graph.processes[index]
         proc.send_signal(signal.SIGKILL)
         proc.wait()
         log = self.graph.logs[index]
         self.graph.processes[index] = subprocess.Popen(proc.args, stdout=log, stderr=subprocess.STDOUT,
                                                        start_new_session=True)  # fmt: skip
-        self.client.wait_for_graph(timeout_s=60)
-        from l3_common.service import PeerUnavailable
-        from l3_msgs.srv import DescribeCaseBase
+        if wait_answer:
+            from l3_msgs.srv import DescribeCaseBase
 
-        deadline = time.monotonic() + 60  # (a request sent before the new server matched is lost: ask again)
+            self._answered(DescribeCaseBase, "casebase/describe", DescribeCaseBase.Request())
+
+    def wait_for_sim(self) -> None:
+        """Until the restarted target simulator answers (a release by nobody: a no-op)."""
+        from l3_msgs.srv import ReleaseDomain
+
+        self._answered(ReleaseDomain, "target/release", ReleaseDomain.Request(owner="nobody"))
+
+    def _answered(self, srv, sub: str, request, timeout_s: float = 60.0) -> None:
+        from l3_common.service import PeerUnavailable
+
+        self.client.wait_for_graph(timeout_s=timeout_s)
+        deadline = time.monotonic() + timeout_s  # (a request sent before the new server matched is lost: ask again)
         while True:
             try:
-                self.client.caller.call(DescribeCaseBase, f"/{self.ns}/casebase/describe", DescribeCaseBase.Request(),
-                                        check=False, timeout_s=2.0)  # fmt: skip
+                self.client.caller.call(srv, f"/{self.ns}/{sub}", request, check=False, timeout_s=2.0)
                 return
             except PeerUnavailable:
                 if time.monotonic() > deadline:
@@ -121,6 +134,7 @@ def machine(rig: GraphRig):
             super().__init__()
             self.killed = False  # one kill per generated sequence at most (a restart takes seconds)
             self.cancelled = False  # and one cancelled job
+            self.sim_killed = False  # and one simulator killed under a job
 
         @rule(who=st.sampled_from(["holder", "holder", *OWNERS]),
               domain=st.sampled_from([*DOMAINS, "", "no_such_domain"]),
@@ -145,11 +159,15 @@ def machine(rig: GraphRig):
         def step(self, who, kind, data):
             owner = owner_of(who)
             dim, actions = DOMAINS[m.domain]
-            chosen = data.draw(st.lists(st.integers(-1, actions - 1), min_size=m.trials, max_size=m.trials))
+            # (drawn the same way whatever the graph's state, which outlives an example: hypothesis
+            # replays its choices; the model's trials and actions only shape what was drawn)
+            drawn = data.draw(st.lists(st.integers(-1, 4), min_size=4, max_size=4))
+            chosen = [v if v < 0 else v % actions for v in drawn[: m.trials]]
             if kind == "short":
                 chosen = chosen[:-1]
             elif kind == "out_of_range":
-                chosen[data.draw(st.integers(0, m.trials - 1))] = data.draw(st.sampled_from([actions, -2, 2**31 - 1]))
+                bad = data.draw(st.sampled_from(["one past the last", -2, 2**31 - 1]))
+                chosen[data.draw(st.integers(0, 3)) % m.trials] = actions if isinstance(bad, str) else bad
             answer = rig.call(StepDomain, "source/step", StepDomain.Request(owner=owner, actions=chosen))
             if m.holder is not None and owner != m.holder:
                 assert answer.status.code == Status.FAILED_PRECONDITION, answer.status.message
@@ -158,6 +176,11 @@ def machine(rig: GraphRig):
                 assert (len(answer.states), len(answer.rewards)) == (m.trials * dim, m.trials)
             else:
                 assert answer.status.code == Status.INVALID_ARGUMENT, (kind, chosen, answer.status.message)
+
+        @rule(data=st.data())
+        def step_as_the_holder(self, data):
+            """The lease holder's well-formed step (the requests a running job sends)."""
+            self.step("holder", "valid", data)
 
         @rule(who=st.sampled_from(["holder", *OWNERS]))
         def release(self, who):
@@ -257,6 +280,22 @@ def machine(rig: GraphRig):
             assert result.state in ("cancelled", "done") and result.status.code in DOCUMENTED, result.state
             assert rig.client.run_job(JOB_EXPERIMENT.name, "target", NEXT_JOB)["curves"]
 
+        @precondition(lambda self: not self.sim_killed)
+        @rule(wait_s=st.sampled_from([0.05, 0.3, 1.0]))
+        def kill_the_sim_mid_job(self, wait_s):
+            """The target simulator killed ``wait_s`` into a RunJob: the goal ends (never hangs)
+            failed with UNAVAILABLE, or done if it was quicker; the simulator started again, the
+            agent runs the next goal to its end."""
+            self.sim_killed = True
+            pending = rig.client.start_job(JOB_EXPERIMENT.name, "target", CANCELLED_JOB)
+            time.sleep(wait_s)
+            rig.restart(TARGET_SIM, wait_answer=False)
+            result = pending.result(check=False)
+            assert (result.state, result.status.code) in (("failed", Status.UNAVAILABLE), ("done", Status.OK)), (
+                result.state, result.status.message)  # fmt: skip
+            rig.wait_for_sim()
+            assert rig.client.run_job(JOB_EXPERIMENT.name, "target", NEXT_JOB)["curves"]
+
         @rule()
         def describe(self):
             self.every_case_base_is_there()
@@ -287,7 +326,7 @@ def _jobs():
 
 
 JOB_EXPERIMENT, CANCELLED_JOB, NEXT_JOB = _jobs()
-CASEBASE = 2  # the case-base node's index in graph.NODES (sim source, sim target, casebase, mapper, agent)
+CASEBASE, TARGET_SIM = 2, 1  # node indices in graph.NODES (sim source, sim target, casebase, mapper, agent)
 GRAPH_PARAMETERS = {"source": {"lease_timeout_s": 3600.0}}
 
 
@@ -304,7 +343,7 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
     from l3_bringup.experiments.graph import NODES, GraphClient, launch_graph
     from l3_msgs.srv import ReleaseDomain, ResetDomain
 
-    assert NODES[CASEBASE][2] == "casebase"
+    assert NODES[CASEBASE][2] == "casebase" and NODES[TARGET_SIM][2] == "target"
     tmp = Path(tmp)
     parameters = {**GRAPH_PARAMETERS, "casebase": {"data_directory": str(tmp / "data"),
                                                    "database": str(tmp / "cases.sqlite")}}  # fmt: skip
@@ -340,7 +379,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rclpy.init()
     started = time.monotonic()
-    rules, steps = 12, 200  # a sequence of n rules sends about n / rules requests to each service
+    rules, steps = 14, 200  # a sequence of n rules sends about n / rules requests to each service
     with tempfile.TemporaryDirectory() as tmp:
         model = run("gs", tmp, examples=max(1, args.requests * rules // steps), steps=steps, derandomize=False)
     rclpy.try_shutdown()
