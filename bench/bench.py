@@ -36,7 +36,6 @@ import json
 import os
 import platform
 import resource
-import signal
 import subprocess
 import sys
 import tempfile
@@ -246,7 +245,7 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
     import rclpy
 
     from l3_bringup.experiments.graph import GraphClient, launch_graph
-    from l3_bringup.recording.record import READY
+    from l3_bringup.recording.record import RecorderProcess
     from l3_casebase.conversions import case_messages
     from l3_msgs.srv import DescribeCaseBase, InsertCases, QueryCases
 
@@ -283,20 +282,15 @@ def graph(rounds: int, ticks_episodes: int, max_steps: int, calls: int) -> dict:
                 # `l3 demo`'s recorder: `l3 record` as a process, its default selection, matched
                 # to the lockstep's topics before the run starts
                 topics = ("target/state", "target/action", "agent/episode_stats")
-                wanted = [a for t in topics for a in ("--wait-for", t)]
-                recorder = subprocess.Popen([sys.executable, "-m", "l3_bringup.cli", "record", "bench", "--out",
-                                             str(Path(logs) / f"bag-{label}"), *wanted],
-                                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)  # fmt: skip
+                args = ["--out", str(Path(logs) / f"bag-{label}"), *(a for t in topics for a in ("--wait-for", t))]
+                recorder = RecorderProcess("bench", args, Path(logs) / f"recorder-{label}.log").start(60)
                 try:
-                    if not recorder.stdout.readline().startswith(READY):
-                        raise RuntimeError(f"the recorder did not start: {recorder.communicate(timeout=30)[0]}")
                     # as in `l3 demo`, the lockstep starts once the recorder is settled: a short
                     # job first, so that matching its new subscriptions is not in the figure
                     client.run_job(f"{label}-settle", "target", warm)
                     return tick_rate(label)
                 finally:
-                    recorder.send_signal(signal.SIGINT)
-                    recorder.communicate(timeout=60)
+                    recorder.stop()
 
             floors = [floor()]
             for k in range(rounds):

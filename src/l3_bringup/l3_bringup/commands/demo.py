@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import contextlib
 import os
-import time
 
 import yaml
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -94,7 +93,8 @@ def demo(exp: Experiment, *, runs_dir, attach: str | None = None, workers: int |
                 outputs = run_graph(exp, client, workers=workers, on_inprocess=record_inprocess)
             finally:
                 if recorder is not None:
-                    _stop_recorder(recorder)
+                    for line in recorder.stop():
+                        print(line, flush=True)
                 client.destroy()
         doc = write_run(exp, outputs, run_dir, backend="graph")
         (run_dir / "foxglove_layout.json").write_text(
@@ -115,55 +115,18 @@ LATCHED = QoSProfile(depth=100_000, history=HistoryPolicy.KEEP_LAST, reliability
 
 
 def _start_recorder(namespace: str, run_dir, metadata, *, with_service_events: bool, timeout_s: float = 120.0):
-    """``l3 record`` for ``/<namespace>`` into ``<run>/bag`` (and ``bag_services``) as a process,
-    its output in ``<run>/logs/recorder.log``; returns once it has matched every topic of
-    ``RECORDED_TOPICS`` (and the service events'), or raises ``PeerUnavailable`` naming what it
-    did not match (its log's last line)."""
-    import subprocess
-    import sys
-
-    from l3_bringup.recording.record import READY
-    from l3_common.lifecycle import PARENT_PID_ENV
-    from l3_common.service import PeerUnavailable
+    """``l3 record`` for ``/<namespace>`` into ``<run>/bag`` (and ``bag_services``) as a process
+    (``record.RecorderProcess``), its output in ``<run>/logs/recorder.log``; returns once it has
+    matched every topic of ``RECORDED_TOPICS`` (and the service events'), or raises
+    ``PeerUnavailable`` naming what it did not match (its log's last line)."""
+    from l3_bringup.recording.record import RecorderProcess
 
     names = RECORDED_TOPICS + (SERVICE_EVENT_TOPICS if with_service_events else ())
-    args = [sys.executable, "-m", "l3_bringup.cli", "record", namespace, "--out", str(run_dir / "bag"),
-            "--metadata", str(metadata), *(a for t in names for a in ("--wait-for", t)),
-            "--wait-s", str(timeout_s)]  # fmt: skip
+    args = ["--out", str(run_dir / "bag"), "--metadata", str(metadata), "--wait-s", str(timeout_s),
+            *(a for t in names for a in ("--wait-for", t))]  # fmt: skip
     if with_service_events:
         args += ["--services-out", str(run_dir / "bag_services")]
-    log_path = run_dir / "logs" / "recorder.log"
-    log = open(log_path, "w")  # noqa: SIM115 - closed by _stop_recorder
-    env = {**os.environ, PARENT_PID_ENV: str(os.getpid())}  # it stops (and closes the bag) if this process dies
-    proc = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True, env=env)
-    proc.log, proc.log_path = log, log_path
-    deadline = time.monotonic() + timeout_s + 30
-    while READY not in log_path.read_text():
-        if proc.poll() is not None or time.monotonic() > deadline:
-            _stop_recorder(proc)
-            last = (log_path.read_text().strip().splitlines() or ["(no output)"])[-1]
-            raise PeerUnavailable(f"the recorder did not start: {last} (log: {log_path})")
-        time.sleep(0.05)
-    return proc
-
-
-def _stop_recorder(proc, timeout_s: float = 60.0) -> None:
-    """SIGINT: the recorder records the tail until quiet, closes the bags and says what it
-    recorded (its lines printed here)."""
-    import signal
-    import subprocess
-
-    if proc.poll() is None:
-        proc.send_signal(signal.SIGINT)
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
-    proc.log.close()
-    for line in proc.log_path.read_text().splitlines():
-        if line.startswith("recorded "):
-            print(line, flush=True)
+    return RecorderProcess(namespace, args, run_dir / "logs" / "recorder.log").start(timeout_s + 30)
 
 
 def _one_call_each(client, settings: dict) -> None:

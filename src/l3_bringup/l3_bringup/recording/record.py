@@ -76,18 +76,13 @@ def record(namespace: str, out: Path, selection: TopicSelection, *, services_out
     services = BagWriter(services_out, meta) if services_out else None
     node, stop = start_recorder(namespace, bag, services_bag=services, selection=selection)
     try:
-        _matched(node, [f"/{namespace.strip('/')}/{t.strip('/')}" for t in wait_for or []], wait_s)
-        print(f"{READY} /{namespace.strip('/')} to {out}", flush=True)
-        while True:
-            time.sleep(0.2)
-    except KeyboardInterrupt:
-        pass
-    except BaseException:
-        stop()
-        rclpy.try_shutdown()
-        raise
-    try:
-        wait_until_quiet(bag, quiet_s)
+        try:
+            _matched(node, [f"/{namespace.strip('/')}/{t.strip('/')}" for t in wait_for or []], wait_s)
+            print(f"{READY} /{namespace.strip('/')} to {out}", flush=True)
+            while True:
+                time.sleep(0.2)
+        except KeyboardInterrupt:  # the stop: record the tail
+            wait_until_quiet(bag, quiet_s)
     finally:
         stop()
         rclpy.try_shutdown()
@@ -112,3 +107,51 @@ def _matched(node, topics: list[str], timeout_s: float) -> None:
             raise PeerUnavailable(f"the recorder did not match {missing} within {timeout_s:.0f} s (the machine "
                                   "is busy, or those nodes publish nothing)")  # fmt: skip
         time.sleep(0.05)
+
+
+class RecorderProcess:
+    """``l3 record`` started as a child process (``l3 demo``, ``make bench``): ``args`` are its
+    options after the namespace, its output goes to ``log_path``; it names this process in
+    ``L3_PARENT_PID`` (it stops, closing its bags, if this process dies). ``start`` returns
+    once it says ``READY``; ``stop`` sends SIGINT (it records the tail until quiet and closes
+    the bags) and returns its ``recorded ...`` lines."""
+
+    def __init__(self, namespace: str, args: list[str], log_path: Path):
+        import subprocess
+        import sys
+
+        from l3_common.lifecycle import PARENT_PID_ENV
+
+        self.log_path = Path(log_path)
+        self._log = open(self.log_path, "w")  # noqa: SIM115 - closed by stop
+        env = {**os.environ, PARENT_PID_ENV: str(os.getpid())}
+        self.proc = subprocess.Popen([sys.executable, "-m", "l3_bringup.cli", "record", namespace, *args],
+                                     stdout=self._log, stderr=subprocess.STDOUT, start_new_session=True,
+                                     env=env)  # fmt: skip
+
+    def start(self, timeout_s: float) -> RecorderProcess:
+        """Wait for ``READY``; ``PeerUnavailable`` with its last line when it ends or times out first."""
+        from l3_common.service import PeerUnavailable
+
+        deadline = time.monotonic() + timeout_s
+        while READY not in self.log_path.read_text():
+            if self.proc.poll() is not None or time.monotonic() > deadline:
+                self.stop()
+                last = (self.log_path.read_text().strip().splitlines() or ["(no output)"])[-1]
+                raise PeerUnavailable(f"the recorder did not start: {last} (log: {self.log_path})")
+            time.sleep(0.05)
+        return self
+
+    def stop(self, timeout_s: float = 60.0) -> list[str]:
+        import signal
+        import subprocess
+
+        if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGINT)
+            try:
+                self.proc.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+        self._log.close()
+        return [line for line in self.log_path.read_text().splitlines() if line.startswith("recorded ")]
