@@ -65,8 +65,6 @@ import threading
 import time
 
 import numpy as np
-from rclpy.action import ActionServer, CancelResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -78,7 +76,7 @@ from l3_common.case_usage import usage_message
 from l3_common.clients import CaseRetriever, ResilientCases, SimClient
 from l3_common.lifecycle import spin_node
 from l3_common.parameters import Spec, declare, namespace_name
-from l3_common.service import declare_service_introspection, failure_status
+from l3_common.service import cancellable_action_server, declare_service_introspection, failure_status
 from l3_msgs.action import RunJob
 from l3_msgs.msg import CaseUsage, CurvePoint, EpisodeStats, ExperimentStatus, Status
 from l3_msgs.srv import BuildCaseBase, GetMappingTable, RecordCaseUsage
@@ -166,14 +164,7 @@ class AgentNode(Node):
         self._state, self._message, self._experiment, self._label, self._stage = "idle", "", "", "", ""
         self._progress = JobProgress(0, 0)
         self._last_status = 0.0
-        self._run_job = ActionServer(
-            self,
-            RunJob,
-            "run_job",
-            self._on_run_job,
-            callback_group=ReentrantCallbackGroup(),
-            cancel_callback=lambda _request: CancelResponse.ACCEPT,
-        )
+        self._run_job = cancellable_action_server(self, RunJob, "run_job", self._on_run_job)
         self._feedback_topic = self.resolve_topic_name("run_job") + "/_action/feedback"
         declare_service_introspection(self)
         self._publish_status(force=True)

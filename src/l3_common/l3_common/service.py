@@ -77,6 +77,17 @@ def guarded(node, name: str):
     return wrap
 
 
+def cancellable_action_server(node, action_type, name: str, execute):
+    """An action server of ``node`` for long work: its goals run in a reentrant callback group
+    (the node's services answer meanwhile on a multi-threaded executor) and every cancel request
+    is accepted (``execute`` sees ``goal_handle.is_cancel_requested`` and stops)."""
+    from rclpy.action import ActionServer, CancelResponse
+    from rclpy.callback_groups import ReentrantCallbackGroup
+
+    return ActionServer(node, action_type, name, execute, callback_group=ReentrantCallbackGroup(),
+                        cancel_callback=lambda _request: CancelResponse.ACCEPT)  # fmt: skip
+
+
 INTROSPECTION_MODES = ("off", "metadata", "contents")
 _RCLPY_SERVICE_PACKAGES = ("rcl_interfaces", "type_description_interfaces")
 

@@ -54,8 +54,6 @@ from __future__ import annotations
 import threading
 import time
 
-from rclpy.action import ActionServer, CancelResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
 from rclpy.node import Node
 
 from l3_common.caller import ServiceCaller, graph_namespace
@@ -63,7 +61,7 @@ from l3_common.clients import SimClient
 from l3_common.lifecycle import spin_node
 from l3_common.limits import MAX_MAPPING_ITERATIONS, MAX_TRIALS
 from l3_common.parameters import Spec, declare, namespace_name
-from l3_common.service import declare_service_introspection, failure_status, guarded
+from l3_common.service import cancellable_action_server, declare_service_introspection, failure_status, guarded
 from l3_mapper.conversions import (
     MAX_DEGREE,
     MAX_TRANSITIONS,
@@ -132,21 +130,9 @@ class MapperNode(Node):
         )
         self.create_service(MapAction, "map", guarded(self, "map")(self._on_map))
         self.create_service(GetMappingTable, "get_table", guarded(self, "get_table")(self._on_table))
-        self._learn = ActionServer(
-            self,
-            LearnMapping,
-            "learn",
-            self._on_learn,
-            callback_group=ReentrantCallbackGroup(),
-            cancel_callback=lambda _request: CancelResponse.ACCEPT,
-        )
-        self._learn_state = ActionServer(
-            self,
-            LearnStateMapping,
-            "learn_state_mapping",
-            self._on_learn_state,
-            callback_group=ReentrantCallbackGroup(),
-            cancel_callback=lambda _request: CancelResponse.ACCEPT,
+        self._learn = cancellable_action_server(self, LearnMapping, "learn", self._on_learn)
+        self._learn_state = cancellable_action_server(
+            self, LearnStateMapping, "learn_state_mapping", self._on_learn_state
         )
         declare_service_introspection(self)
 
