@@ -96,6 +96,13 @@ CONFIGS = {
     },
     "case_seeded_values": {"heuristic": {**CASES, "use": "values", "value_scale": 2.0, "value_margin": 0.5}},
     "case_seeded_values_matched": {"heuristic": {**CASES, "use": "values", "value_projections": "matched"}},
+    "case_seeded_values_scope": {"heuristic": {**CASES, "use": "values", "value_reach": "scope"}},
+    "case_seeded_values_matched_scope": {
+        "heuristic": {**CASES, "use": "values", "value_projections": "matched", "value_reach": "scope"}
+    },
+    "case_seeded_values_gaussian": {
+        "heuristic": {**CASES, "use": "values", "similarity": "gaussian", "threshold": 0.2}
+    },
     "value_transfer": {"transfer": VALUE_TRANSFER},
     "value_transfer_with_cases": {"transfer": VALUE_TRANSFER, "heuristic": CASES},
 }
@@ -109,9 +116,8 @@ def test_engine_equals_lockstep_runner(name):
     if j.heuristic.type == "cases":
         cb.scopes = np.broadcast_to([0.3, 0.03], cb.problems.shape).copy()
 
-        def retriever(states, projections=j.heuristic.projections):
-            s = j.heuristic
-            return retrieve(cb, states, similarity=s.similarity, threshold=s.threshold, projections=projections)
+        def retriever(states, projections=j.heuristic.projections, threshold=j.heuristic.threshold):
+            return retrieve(cb, states, similarity=j.heuristic.similarity, threshold=threshold, projections=projections)
     else:
         retriever = None
     reference = execute(j, make_domain(j.domain, j.trials, j.seed, **options), retriever=retriever, mapping=MAPPING)
@@ -134,6 +140,11 @@ def test_engine_equals_lockstep_runner(name):
         plain = execute_batch(job(), make_domain(j.domain, j.trials, j.seed, **options))
         assert not np.array_equal(plain.agent.theta, batch.agent.theta)
         assert batch.curves.heuristic_fraction.max() == 0 and batch.curves.cases is None
+        if j.heuristic.value_reach == "nearest":  # the level beyond the scope acted
+            scope = job(**{**CONFIGS[name], "heuristic": {**CONFIGS[name]["heuristic"], "value_reach": "scope"}})
+            within = execute_batch(scope, make_domain(j.domain, j.trials, j.seed, **options), case_base=cb,
+                                   mapping=MAPPING)  # fmt: skip
+            assert not np.array_equal(within.agent.theta, batch.agent.theta)
     if steers and j.heuristic.type == "cases":
         ours, theirs = batch.curves.cases, reference.curves.cases
         k = len(theirs.uses)  # the runner's arrays stop at the largest case it retrieved
@@ -182,8 +193,8 @@ def test_a_case_base_per_trial_is_each_trials_own(use):
         cb.scopes = np.broadcast_to([0.3, 0.03], cb.problems.shape).copy()
 
     def retriever_of(cb):
-        def retriever(states, projections=j.heuristic.projections):
-            return retrieve(cb, states, similarity="manhattan", threshold=0.1, projections=projections)
+        def retriever(states, projections=j.heuristic.projections, threshold=0.1):
+            return retrieve(cb, states, similarity="manhattan", threshold=threshold, projections=projections)
 
         return retriever
 

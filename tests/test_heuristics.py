@@ -76,19 +76,26 @@ def test_case_heuristic_mask_is_row_wise_over_a_batch():
     assert [{TARGET[a] for a in np.flatnonzero(m)} for m in mask] == [row[2] for row in TABLE]
 
 
-def test_case_seeded_values_by_hand():
-    """case_value_row: the favoured action at scale x R, the others margin below, 0 where nothing
-    is favoured (scale 2, margin 0.5; the returns of CASES: -50, -60, -70). R sums the nearest
-    case of each projection (``summed``) or is the matched case's."""
+SEEDED_STATES = np.array([(-0.5, 0.0, 0.6, 0.0), (0.6, 0.0, -1.0, 0.0), (0.25, 0.0, 0.6, 0.0), (0.6, 0.0, 0.6, 0.0),
+                          (-0.5, 0.0, -1.0, 0.0)])  # fmt: skip
+
+
+def seeded(reach: float | None) -> CaseHeuristic:
     projections = [[0, 1], [2, 3]]
-    heuristic = CaseHeuristic(
-        retriever=lambda s, p=projections: retrieve(CASES, s, threshold=THRESHOLD, projections=p),
+    return CaseHeuristic(
+        retriever=lambda s, p=projections, threshold=THRESHOLD: retrieve(CASES, s, threshold=threshold, projections=p),
         target_to_source=MAPPING,
         action_projection=ACTION_AXIS,
         projections=np.array(projections),
+        value_threshold=reach,
     )
-    states = np.array([(-0.5, 0.0, 0.6, 0.0), (0.6, 0.0, -1.0, 0.0), (0.25, 0.0, 0.6, 0.0), (0.6, 0.0, 0.6, 0.0),
-                       (-0.5, 0.0, -1.0, 0.0)])  # fmt: skip
+
+
+def test_case_seeded_values_by_hand():
+    """value_reach scope, case_value_row: the favoured action at scale x R, the others margin
+    below, 0 where nothing is favoured (scale 2, margin 0.5; the returns of CASES: -50, -60,
+    -70). R sums the nearest case of each projection within the threshold (``summed``) or is
+    the matched case's."""
     expected = [
         [-100.5, -100.0, -100.5, -100.5, -100.5],  # the left case (-50) on x, none near on y: west
         [-140.5, -140.5, -140.5, -140.5, -140.0],  # the right case (-70) on y, none on x: north
@@ -96,9 +103,56 @@ def test_case_seeded_values_by_hand():
         [0.0] * 5,  # no case within the threshold
         [-240.5, -240.0, -240.5, -240.5, -240.5],  # left on x (ties: x first) and right on y: -50 - 70
     ]
-    assert heuristic.values(states, scale=2.0, margin=0.5).tolist() == expected
+    assert seeded(None).values(SEEDED_STATES, scale=2.0, margin=0.5).tolist() == expected
     expected[4] = [-100.5, -100.0, -100.5, -100.5, -100.5]  # the matched case alone
-    assert heuristic.values(states, scale=2.0, margin=0.5, summed=False).tolist() == expected
+    assert seeded(None).values(SEEDED_STATES, scale=2.0, margin=0.5, summed=False).tolist() == expected
+
+
+def test_case_seeded_values_reach_the_nearest_case_by_hand():
+    """value_reach nearest: the same favoured actions (Eq. 12 keeps its threshold), but R reads
+    every projection's nearest case however far, and a state favouring nothing gets scale x R
+    for every action. Manhattan distances from (0.6, 0): left case 1.1, neutral 0.35, right 1.6."""
+    expected = [
+        [-220.5, -220.0, -220.5, -220.5, -220.5],  # left on x (-50), nearest on y the neutral (-60)
+        [-260.5, -260.5, -260.5, -260.5, -260.0],  # nearest on x the neutral (-60), right on y (-70): north
+        [-240.0] * 5,  # the neutral case on x (d 0) and on y (d 0.35): -120, nothing favoured
+        [-240.0] * 5,  # no case within the threshold: the neutral one nearest on both axes
+        [-240.5, -240.0, -240.5, -240.5, -240.5],  # left on x and right on y, as within the threshold
+    ]
+    heuristic = seeded(np.finfo(float).max)
+    assert heuristic.values(SEEDED_STATES, scale=2.0, margin=0.5).tolist() == expected
+    matched = [
+        [-100.5, -100.0, -100.5, -100.5, -100.5],  # Eq. 11's match: the left case at distance 0
+        [-140.5, -140.5, -140.5, -140.5, -140.0],  # the right case at 0 on y
+        [-120.0] * 5,  # the neutral case at 0
+        [-120.0] * 5,  # the neutral case at 0.35 on both axes (x first)
+        [-100.5, -100.0, -100.5, -100.5, -100.5],  # the left case (x first on the tie at 0)
+    ]
+    assert heuristic.values(SEEDED_STATES, scale=2.0, margin=0.5, summed=False).tolist() == matched
+    far = np.array([(40.0, 0.0, 40.0, 0.0)])  # far beyond every case: the right-most, the neutral one
+    assert heuristic.values(far, scale=1.0, margin=0.5).tolist() == [[-120.0] * 5]
+
+
+def test_every_case_threshold_reaches_any_distance_and_the_whole_gaussian_scope():
+    """l3_common.retrieval.every_case_threshold: a distance query answers however far; a
+    Gaussian query (Eq. 14, radius 0.5 per attribute) answers wherever a case's scope holds the
+    problem, at any similarity above 0 (gap 0.45: exp(-0.81) = 0.44, below the 0.5 a job would
+    ask), and nothing beyond every scope (gap 0.55)."""
+    from l3_common.retrieval import every_case_threshold
+
+    far = np.array([[1e6, 0.0]])
+    for similarity in ("manhattan", "euclidean"):
+        found = retrieve(CASES, far, similarity=similarity, threshold=every_case_threshold(similarity))
+        assert found.found.tolist() == [True] and found.case_index.tolist() == [1]  # the neutral case, right-most
+    scoped = CaseBase("scoped", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"),
+                      problems=CASES.problems, actions=CASES.actions, expected_returns=CASES.expected_returns,
+                      scopes=np.full((3, 2), 0.5))  # fmt: skip
+    reach = every_case_threshold("gaussian")
+    inside, beyond = np.array([[0.25 + 0.45, 0.0]]), np.array([[0.25 + 0.55, 0.0]])
+    assert retrieve(scoped, inside, similarity="gaussian", threshold=0.5).found.tolist() == [False]
+    found = retrieve(scoped, inside, similarity="gaussian", threshold=reach)
+    assert found.case_index.tolist() == [1] and found.score[0] == pytest.approx(np.exp(-0.81), rel=1e-12)
+    assert retrieve(scoped, beyond, similarity="gaussian", threshold=reach).found.tolist() == [False]
 
 
 # Eq. 13: favour west when x_dot < 0 and south when y_dot < 0 (strictly below zero)

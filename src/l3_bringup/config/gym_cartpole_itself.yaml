@@ -1,7 +1,8 @@
 # A task transferred to itself: gymnasium's CartPole-v1 as source and target, as gymnasium
 # registers it (+1 a step, episodes of at most 500 steps, pushes left and right). The source
 # learns it; the target learners start from nothing (SARSA(lambda)), from the paper's heuristic
-# (L3-SARSA(lambda)) and from case-seeded values (L3-SARSA(lambda)[values]). Nothing here comes
+# (L3-SARSA(lambda)) and from case-seeded values (L3-SARSA(lambda)[values]; [values,scope] reads
+# the cases' returns only within the retrieval's threshold). Nothing here comes
 # from the paper: a check that transfer between identical tasks helps and never ends behind.
 # `l3 run gym_cartpole_itself`; docs/gymnasium.md.
 experiment: gym_cartpole_itself
@@ -66,6 +67,7 @@ algorithms:
   SARSA(λ): {heuristic: {type: none}}
   L3-SARSA(λ): {heuristic: {type: cases}}
   L3-SARSA(λ)[values]: {heuristic: {type: cases, use: values}}
+  L3-SARSA(λ)[values,scope]: {heuristic: {type: cases, use: values, value_reach: scope}}
 
 baseline: SARSA(λ)
 metrics:

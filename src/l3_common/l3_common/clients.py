@@ -147,10 +147,12 @@ class CaseRetriever:
         timeout_s: float | None = None,
         projections: np.ndarray | None = None,
         case_base: str | None = None,
+        threshold: float | None = None,
     ) -> RemoteRetrieval:
         """The most similar case per state; ``timeout_s`` (default: the caller's) bounds the wait;
         ``projections`` (P, width) replaces the retriever's own Eq. 11 read-outs for this query,
-        ``case_base`` its case base (a trial's own, ``heuristic.per_trial``)."""
+        ``case_base`` its case base (a trial's own, ``heuristic.per_trial``), ``threshold`` its
+        threshold."""
         states = np.asarray(states, dtype=np.float64)
         request = QueryCases.Request(
             name=self.case_base if case_base is None else case_base,
@@ -158,7 +160,7 @@ class CaseRetriever:
             problems=flat(states),
             similarity=self.similarity,
             use_threshold=True,
-            threshold=self.threshold,
+            threshold=self.threshold if threshold is None else float(threshold),
         )
         projections = self.projections if projections is None else np.asarray(projections, dtype=np.int64)
         if projections is not None:
@@ -245,10 +247,14 @@ class ResilientCases:
         self._back("mapper")
 
     def __call__(
-        self, states: np.ndarray, projections: np.ndarray | None = None, case_base: str | None = None
+        self,
+        states: np.ndarray,
+        projections: np.ndarray | None = None,
+        case_base: str | None = None,
+        threshold: float | None = None,
     ) -> RemoteRetrieval:
-        """The retriever's answer (``projections``, ``case_base``: its overrides), or "no case"
-        while a peer is gone."""
+        """The retriever's answer (``projections``, ``case_base``, ``threshold``: its overrides),
+        or "no case" while a peer is gone."""
         if not self.mapping_known:
             if self._due("mapper"):
                 self._try_mapping()
@@ -262,7 +268,8 @@ class ResilientCases:
                 self._down["casebase"] = self._clock() + self.retry_s
                 return no_cases(len(states))
         try:
-            found = self.retriever(states, self.timeout_s if self._answered else None, projections, case_base)
+            found = self.retriever(states, self.timeout_s if self._answered else None, projections, case_base,
+                                   threshold)  # fmt: skip
         except PeerUnavailable as exc:
             self._failed("casebase", exc)
             return no_cases(len(states))

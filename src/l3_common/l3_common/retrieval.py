@@ -18,3 +18,11 @@ class RetrievalArrays:
     expected_return: np.ndarray
     score: np.ndarray
     projection_index: np.ndarray
+
+
+def every_case_threshold(similarity: str) -> float:
+    """The query threshold at which every case passes, so that each problem gets its nearest
+    case however far it is (the case-seeded values' ``value_reach: nearest``): the largest
+    float as a distance (manhattan, euclidean); 0 as a similarity (gaussian, Eq. 14: any case
+    whose scope radii hold the problem answers; beyond every case's scope nothing does)."""
+    return 0.0 if similarity == "gaussian" else float(np.finfo(np.float64).max)

@@ -74,27 +74,26 @@ def case_mask_row(found, source_action, projection, target_to_source, action_pro
 
 
 @njit(cache=True, inline="always")
-def case_value_row(mask_row, case_return, scale, margin, out):
+def case_value_row(mask_row, value, scale, margin, out):
     """Case-seeded values (static advice) for one state, from Eq. 12's mask of the retrieved case:
 
-        Phi(s, a_c) = scale R_c,   Phi(s, a) = scale R_c - margin  (a != a_c),
+        Phi(s, a_c) = scale R,   Phi(s, a) = scale R - margin  (a != a_c),
 
-    with ``a_c`` the favoured target action and ``R_c`` the case's expected return (the source's
-    return, its reward units: both built-in pairs pay -1 a step); ``Phi(s, .) = 0`` where no
-    action is favoured (no case, or one no qualifying action maps to). Added to Q, a fixed Phi
-    is what initialising Q with Phi is (Wiewiora, Cottrell & Elkan 2003): the case action is
-    greedy until the learner's own values disagree, at the case's return, not above it."""
+    with ``a_c`` the favoured target action and ``R`` = ``value``, the cases' expected return
+    (the source's return, its reward units: both built-in pairs pay -1 a step); where no action
+    is favoured (no case in the retrieval's scope, or one no qualifying action maps to)
+    ``Phi(s, .) = scale R`` for every action, with ``R`` the nearest cases' return
+    (``value_reach: nearest``) or 0 (``scope``: the caller passes 0). Added to Q, a fixed Phi is
+    what initialising Q with Phi is (Wiewiora, Cottrell & Elkan 2003): the case action is greedy
+    until the learner's own values disagree, at the case's return, not above it."""
     favoured = -1
     for a in range(mask_row.shape[0]):
         if mask_row[a]:
             favoured = a
             break
-    if favoured < 0:
-        out.fill(0.0)
-        return
-    value = scale * case_return
+    level = scale * value
     for a in range(out.shape[0]):
-        out[a] = value if a == favoured else value - margin
+        out[a] = level - margin if favoured >= 0 and a != favoured else level
 
 
 @njit(cache=True)
@@ -136,6 +135,9 @@ class CaseHeuristic:
     action_projection: np.ndarray | None = None  # (A_target,) projection an action acts on, -1 none
     kind: str = "advantage"
     projections: np.ndarray | None = None  # (P, width) the retriever's Eq. 11 read-outs (values' sum)
+    # values: the threshold of the level's queries (``every_case_threshold``: the nearest case
+    # however far, ``value_reach: nearest``); None: the retriever's own (``scope``)
+    value_threshold: float | None = None
 
     def __post_init__(self) -> None:
         self.target_to_source = np.asarray(self.target_to_source, dtype=np.int64)
@@ -153,15 +155,18 @@ class CaseHeuristic:
     def num_actions(self) -> int:
         return len(self.target_to_source)
 
-    def _retrieve(self, states: np.ndarray, rows: np.ndarray | None, *projections) -> Retrieval:
+    def _retrieve(self, states: np.ndarray, rows: np.ndarray | None, *projections,
+                  threshold: float | None = None) -> Retrieval:  # fmt: skip
         """The retriever's answer at ``states`` (trials ``rows``; None: 0..n-1), through its own
-        projections or the ``projections`` given; per trial, each row asks its trial's own."""
+        projections or the ``projections`` given, at its own threshold or ``threshold``; per
+        trial, each row asks its trial's own."""
+        options = {} if threshold is None else {"threshold": threshold}
         if callable(self.retriever):
-            return self.retriever(states, *projections)
+            return self.retriever(states, *projections, **options)
         rows = np.arange(len(states)) if rows is None else np.asarray(rows, dtype=np.int64)
         if len(rows) != len(states):
             raise ValueError(f"{len(states)} states for {len(rows)} trial rows")
-        parts = [self.retriever[t](states[k : k + 1], *projections) for k, t in enumerate(rows)]
+        parts = [self.retriever[t](states[k : k + 1], *projections, **options) for k, t in enumerate(rows)]
         if not parts:
             return RetrievalArrays(*(np.zeros(0, dtype=t) for t in (bool, np.int64, np.int64, float, float, np.int64)))
         return RetrievalArrays(*(np.concatenate([np.asarray(getattr(p, name)) for p in parts])
@@ -188,19 +193,25 @@ class CaseHeuristic:
     def values(self, states: np.ndarray, scale: float, margin: float, summed: bool = True,
                rows: np.ndarray | None = None) -> np.ndarray:  # fmt: skip
         """Case-seeded values Phi(s, .) at ``states`` of the trials ``rows`` (``case_value_row``):
-        shape (n, A). ``R_c`` is the sum over the projections of each one's nearest case's
-        return (``summed``; 0 for a projection no case is near) or the return of the case Eq. 11
-        matched."""
+        shape (n, A). ``R`` is the sum over the projections of each one's nearest case's return
+        (``summed``; 0 for a projection no case answers) or the return of the case Eq. 11
+        matches. With ``value_threshold`` (``value_reach: nearest``) those queries reach every
+        case, so every state has its level; without it (``scope``) they are the retrieval's
+        own and a state whose case favours nothing gets 0."""
         masks, found = self._masks(states, rows)
+        reach = self.value_threshold
         if summed and self.projections is not None and len(self.projections) > 1:
             total = np.zeros(len(states))
             for row in np.asarray(self.projections, dtype=np.int64):
-                near = self._retrieve(states, rows, row[None, :])
+                near = self._retrieve(states, rows, row[None, :], threshold=reach)
                 total += np.where(np.asarray(near.found, dtype=bool), np.asarray(near.expected_return), 0.0)
         else:
-            total = np.asarray(found.expected_return, dtype=np.float64)
+            near = found if reach is None else self._retrieve(states, rows, threshold=reach)
+            total = np.where(np.asarray(near.found, dtype=bool), np.asarray(near.expected_return, dtype=float), 0.0)
+        if reach is None:
+            total = np.where(masks.any(axis=1), total, 0.0)
         out = np.zeros((len(states), self.num_actions))
-        _case_values(masks, total, float(scale), float(margin), out)  # (rows favouring nothing: 0, R unread)
+        _case_values(masks, total, float(scale), float(margin), out)
         return out
 
 

@@ -20,6 +20,7 @@ from l3_agent.core.schedule import HeuristicSchedule
 from l3_agent.core.td import TDAgent, TDSettings, given_prior
 from l3_agent.core.tile_coding import TileCoderSpec
 from l3_agent.core.value_transfer import ValueTransferSpec, value_prior
+from l3_common.retrieval import every_case_threshold
 
 HEURISTIC_TYPES = ("none", "hand_coded", "cases")
 # what retrieved cases do: steer the action choice (Eq. 3's H, the paper) | seed the values
@@ -28,6 +29,7 @@ CASE_USES = ("choice", "values")
 # whose return R the seeded values start from: the sum over the projections' nearest cases (each
 # projection is one source task the target must solve) | the case Eq. 11 matched
 VALUE_PROJECTIONS = ("sum", "matched")
+VALUE_REACHES = ("nearest", "scope")
 
 
 def closest_name(name: str, known) -> str | None:
@@ -70,6 +72,7 @@ class HeuristicSpec:
     value_scale: float = 1.0  # values: Phi's scale of a case's return R (target per source reward)
     value_margin: float = 1.0  # values: how far below scale*R the other actions start (target reward)
     value_projections: str = "sum"  # values: R summed over every projection's nearest case | matched (Eq. 11's)
+    value_reach: str = "nearest"  # values: R read off the nearest cases however far | scope (0 beyond it)
     # cases: each trial t queries its own case base, ``trial_case_base(case_base, t)`` (built from
     # source trial t) instead of ``case_base`` itself
     per_trial: bool = False
@@ -88,6 +91,8 @@ class HeuristicSpec:
         if self.value_projections not in VALUE_PROJECTIONS:
             raise ValueError(f"unknown value_projections {self.value_projections!r}; expected one of "
                              f"{VALUE_PROJECTIONS}")  # fmt: skip
+        if self.value_reach not in VALUE_REACHES:
+            raise ValueError(f"unknown value_reach {self.value_reach!r}; expected one of {VALUE_REACHES}")
         if not (np.isfinite(self.value_scale) and np.isfinite(self.value_margin) and self.value_margin >= 0):
             raise ValueError("value_scale must be finite and value_margin finite and >= 0")
 
@@ -279,6 +284,7 @@ def make_heuristic(job: LearningJob, retriever: Retriever | None, mapping: np.nd
         None if spec.action_projection is None else np.asarray(spec.action_projection),
         spec.resolved_kind,
         None if spec.projections is None else np.asarray(spec.projections),
+        every_case_threshold(spec.similarity) if spec.seeds_values and spec.value_reach == "nearest" else None,
     )
 
 

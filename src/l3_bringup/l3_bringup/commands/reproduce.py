@@ -543,7 +543,8 @@ def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
     baselines TiMRLA and MASTER (``l3_bringup.experiments.value_baselines``), every named schedule
     (``schedules:`` of the config) with every case base, labelled ``L3-SARSA(λ)[schedule,case base]``,
     the case-seeded values with every case base, ``L3-SARSA(λ)[values,case base]``
-    (``heuristic.use: values``: the cases seed Q, no H in the choice), and the paper's learner
+    (``heuristic.use: values``: the cases seed Q, no H in the choice), the same with
+    ``value_reach: scope``, ``L3-SARSA(λ)[values,case base,scope]``, and the paper's learner
     with the state mapping learned, ``L3-SARSA(λ) [auto]`` (``projections: auto``)."""
     cases = {"heuristic": {"type": "cases"}}
     paper = {**cases, "schedule": {"preset": "paper"}, "case_base": {"construction": "argmax"}}
@@ -557,8 +558,10 @@ def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
             out[f"L3-SARSA(λ)[{schedule},{construction}]"] = {
                 **cases, "schedule": {"preset": schedule}, "case_base": {"construction": construction}}  # fmt: skip
     for construction in case_bases:
-        out[f"L3-SARSA(λ)[values,{construction}]"] = {
-            "heuristic": {"type": "cases", "use": "values"}, "case_base": {"construction": construction}}  # fmt: skip
+        for reach, tag in (("nearest", ""), ("scope", ",scope")):
+            out[f"L3-SARSA(λ)[values,{construction}{tag}]"] = {
+                "heuristic": {"type": "cases", "use": "values", "value_reach": reach},
+                "case_base": {"construction": construction}}  # fmt: skip
     return out
 
 

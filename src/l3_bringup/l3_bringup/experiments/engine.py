@@ -69,6 +69,8 @@ class HeuristicKernel(NamedTuple):
     value_scale: float
     value_margin: float
     value_sum: bool  # advice: R is the sum over the projections' nearest cases (else the matched case's)
+    value_bound: float  # advice: the largest cost of the level's queries (``bound``, or every case: nearest)
+    value_reach: bool  # advice: a state whose case favours nothing gets the level (else 0: value_reach scope)
 
 
 class EpisodeArrays(NamedTuple):
@@ -96,9 +98,8 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     retriever = None
     if case_base is not None:
 
-        def retriever(states: np.ndarray, projections=spec.projections):
-            return retrieve(case_base, states, similarity=spec.similarity, threshold=spec.threshold,
-                            projections=projections)  # fmt: skip
+        def retriever(states: np.ndarray, projections=spec.projections, threshold: float = spec.threshold):
+            return retrieve(case_base, states, similarity=spec.similarity, threshold=threshold, projections=projections)
 
     source = make_heuristic(job, retriever, mapping)
     dummy = build_tree(np.zeros((1, 1)), np.ones((1, 1)))
@@ -122,6 +123,8 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
         value_scale=0.0,
         value_margin=0.0,
         value_sum=False,
+        value_bound=0.0,
+        value_reach=False,
     )
     if source is None:
         return HeuristicKernel(**base)
@@ -135,6 +138,8 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     probe = np.zeros((1, width))
     _, projections = check_query(case_base, probe, spec.similarity, spec.threshold, spec.projections)
     metric = METRICS[spec.similarity]
+    bound = float(threshold_cost(metric, float(spec.threshold)))
+    reach = source.value_threshold is not None
     return HeuristicKernel(
         **{
             **base,
@@ -144,12 +149,14 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
             "value_scale": float(spec.value_scale),
             "value_margin": float(spec.value_margin),
             "value_sum": spec.value_projections == "sum",
+            "value_bound": float(threshold_cost(metric, source.value_threshold)) if reach else bound,
+            "value_reach": reach,
             "tree": case_base.tree(),
             "grid": case_base.grid(spec.similarity),
             "case_actions": case_base.actions,
             "projections": projections,
             "metric": metric,
-            "bound": float(threshold_cost(metric, float(spec.threshold))),
+            "bound": bound,
             "target_to_source": source.target_to_source,
             "action_projection": source.projection_table,
         }
@@ -180,11 +187,15 @@ def _mask_for(i, state, hk, sched, srule, mask_row, prior_row, point, stack):
     row of the mask, and the case behind them into its schedule (``note_case``); with advice,
     the case-seeded values Phi(state, .) into its prior row. ``point`` and ``stack`` are its
     retrieval scratch rows."""
-    if hk.advice:  # one query per projection gives Eq. 11's case and the projections' sum
-        case, _, projection, total = best_case_and_sum(hk.tree, hk.grid, state, hk.projections, hk.metric, hk.bound,
-                                                       point, stack, hk.case_returns)  # fmt: skip
-        case = _mask_of_case(case, projection, hk, mask_row)
-        value = 0.0 if case < 0 else (total if hk.value_sum else hk.case_returns[case])
+    if hk.advice:  # one query per projection, reaching value_bound, gives the projections' sum and
+        # Eq. 11's case (the nearest over them; in the retrieval's scope when its cost is within bound)
+        near, cost, projection, total = best_case_and_sum(hk.tree, hk.grid, state, hk.projections, hk.metric,
+                                                          hk.value_bound, point, stack, hk.case_returns)  # fmt: skip
+        case = _mask_of_case(near if cost <= hk.bound else -1, projection, hk, mask_row)
+        if hk.value_reach:
+            value = 0.0 if near < 0 else (total if hk.value_sum else hk.case_returns[near])
+        else:
+            value = 0.0 if case < 0 else (total if hk.value_sum else hk.case_returns[case])
         case_value_row(mask_row, value, hk.value_scale, hk.value_margin, prior_row)
     case = -1
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):

@@ -169,10 +169,8 @@ def case_retriever(case_base: CaseBase, job: LearningJob):
     spec = job.heuristic
     projections = None if spec.projections is None else np.asarray(spec.projections)
 
-    def retriever(states: np.ndarray, projections: np.ndarray | None = projections):
-        return retrieve(
-            case_base, states, similarity=spec.similarity, threshold=spec.threshold, projections=projections
-        )
+    def retriever(states: np.ndarray, projections: np.ndarray | None = projections, threshold: float = spec.threshold):
+        return retrieve(case_base, states, similarity=spec.similarity, threshold=threshold, projections=projections)
 
     return retriever
 
