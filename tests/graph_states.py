@@ -4,7 +4,9 @@ Rules lease, reset, step and release the source simulator, build, insert, query,
 export and import case bases, map target actions, cancel a RunJob goal of the agent (which then
 runs the next one to its end), kill the target simulator under a running RunJob (the goal must
 end, failed with UNAVAILABLE; the simulator started again, the next goal runs to its end), and
-kill the case-base node (SIGKILL, then started again on the same database), in generated orders
+kill the case-base node (SIGKILL, then started again on the same database), kill the case-base or
+mapper node under a running L3 RunJob (the goal must run to its end as plain RL while the peer
+is gone, every outage it lists that peer's; the node started again), in generated orders
 with generated payloads, valid ones and broken ones. ``GraphModel`` is what the graph must hold
 by then — who holds the lease, the simulator's domain and trial count, every stored case base's
 size, every exported file — and each rule checks the answer against it (OK exactly where the
@@ -23,6 +25,7 @@ preconditions and reach the code behind them; the tally counts how many did.
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import time
@@ -55,6 +58,7 @@ class GraphModel:
     cases: dict[str, int] = field(default_factory=dict)  # stored case base -> its number of cases
     files: dict[str, int] = field(default_factory=dict)  # exported file -> its number of cases
     tally: dict[str, dict[str, int]] = field(default_factory=dict)  # service -> {"ok": n, "refused": m}
+    faults: dict[str, int] = field(default_factory=dict)  # fault injected mid-job -> how often
 
     def count(self, service: str, code: int) -> None:
         entry = self.tally.setdefault(service, {"ok": 0, "refused": 0})
@@ -78,7 +82,7 @@ class GraphRig:
 
     def restart(self, index: int, *, wait_answer: bool = True) -> None:
         """SIGKILL node process ``index`` and start it again with the same arguments and log
-        (``wait_answer``: until the case-base node, the only one restarted so, answers)."""
+        (``wait_answer``: until the case-base node answers)."""
         proc = self.graph.processes[index]
         proc.send_signal(signal.SIGKILL)
         proc.wait()
@@ -86,9 +90,40 @@ class GraphRig:
         self.graph.processes[index] = subprocess.Popen(proc.args, stdout=log, stderr=subprocess.STDOUT,
                                                        start_new_session=True)  # fmt: skip
         if wait_answer:
-            from l3_msgs.srv import DescribeCaseBase
+            self.wait_for_casebase()
 
-            self._answered(DescribeCaseBase, "casebase/describe", DescribeCaseBase.Request())
+    def wait_for_casebase(self) -> None:
+        """Until the (restarted) case-base node answers."""
+        from l3_msgs.srv import DescribeCaseBase
+
+        self._answered(DescribeCaseBase, "casebase/describe", DescribeCaseBase.Request())
+
+    def relearn_mapping(self) -> None:
+        """Until the restarted mapper answers (it keeps no mapping across a restart), then its
+        mapping learned again as at the start: the source simulator's lease given up by its
+        holder, the learning resets it to ``parallel`` 2D cars and releases it (the model too)."""
+        from l3_msgs.srv import MapAction, ReleaseDomain
+
+        self._answered(MapAction, "mapper/map", MapAction.Request(target_action=TARGET_ACTIONS[0]))
+        m = self.model
+        if m.holder is not None:
+            self.call(ReleaseDomain, "source/release", ReleaseDomain.Request(owner=m.holder))
+        self.client.learn_mapping(MAPPING_SETTINGS, "mountain_car_2d", "mountain_car_3d", 0)
+        m.holder, m.domain, m.trials = None, "mountain_car_2d", MAPPING_SETTINGS["parallel"]
+
+    def build_job_cases(self, num_cases: int = 40) -> None:
+        """The L3 job's case base, 2D-car cases over the car's box (in the model too)."""
+        from l3_msgs.srv import BuildCaseBase
+
+        rng = np.random.default_rng(0)
+        states = rng.uniform([-1.2, -0.07], [0.6, 0.07], (num_cases, 2))
+        values = rng.permuted(np.tile(np.arange(3.0), (num_cases, 1)), axis=1)
+        request = BuildCaseBase.Request(name=JOB_CASES, construction="argmax", num_cases=num_cases, dimension=2,
+                                        sample_states=states.ravel().tolist(), sample_values=values.ravel().tolist(),
+                                        overwrite=True, **CB_FIELDS)  # fmt: skip
+        answer = self.call(BuildCaseBase, "casebase/build", request)
+        assert answer.status.code == Status.OK, answer.status.message
+        self.model.cases[JOB_CASES] = num_cases
 
     def wait_for_sim(self) -> None:
         """Until the restarted target simulator answers (a release by nobody: a no-op)."""
@@ -135,6 +170,7 @@ def machine(rig: GraphRig):
             self.killed = False  # one kill per generated sequence at most (a restart takes seconds)
             self.cancelled = False  # and one cancelled job
             self.sim_killed = False  # and one simulator killed under a job
+            self.peer_killed = False  # and one case base or mapper killed under an L3 job
 
         @rule(who=st.sampled_from(["holder", "holder", *OWNERS]),
               domain=st.sampled_from([*DOMAINS, "", "no_such_domain"]),
@@ -232,8 +268,9 @@ def machine(rig: GraphRig):
             problems = np.random.default_rng(n).uniform(-1, 1, (n, 2)).ravel().tolist()
             answer = rig.call(QueryCases, "casebase/query", QueryCases.Request(name=name, dimension=2,
                                                                                  problems=problems))  # fmt: skip
-            assert (answer.status.code == Status.OK) == (name in m.cases), answer.status.message
-            if name in m.cases:
+            stored = m.cases.get(name, 0) > 0  # (an empty case base is refused: nothing to retrieve)
+            assert (answer.status.code == Status.OK) == stored, answer.status.message
+            if stored:
                 assert len(answer.action) == n
                 assert all(0 <= i < m.cases[name] for i in answer.case_index if i >= 0)
 
@@ -287,6 +324,7 @@ def machine(rig: GraphRig):
             failed with UNAVAILABLE, or done if it was quicker; the simulator started again, the
             agent runs the next goal to its end."""
             self.sim_killed = True
+            m.faults["simulator killed under a job"] = m.faults.get("simulator killed under a job", 0) + 1
             pending = rig.client.start_job(JOB_EXPERIMENT.name, "target", CANCELLED_JOB)
             time.sleep(wait_s)
             rig.restart(TARGET_SIM, wait_answer=False)
@@ -295,6 +333,32 @@ def machine(rig: GraphRig):
                 result.state, result.status.message)  # fmt: skip
             rig.wait_for_sim()
             assert rig.client.run_job(JOB_EXPERIMENT.name, "target", NEXT_JOB)["curves"]
+
+        @precondition(lambda self: not self.peer_killed)
+        @rule(peer=st.sampled_from(["casebase", "mapper"]), wait_s=st.sampled_from([0.05, 0.3, 1.0]))
+        def kill_a_peer_mid_job(self, peer, wait_s):
+            """The case-base or mapper node killed ``wait_s`` into an L3 RunJob: the goal runs to
+            its end (plain RL while the peer is gone: done, OK, every outage it lists that
+            peer's); the node started again (the mapper then learns its mapping again), every
+            case base is as the model says."""
+            self.peer_killed = True
+            m.faults[f"{peer} killed under an L3 job"] = m.faults.get(f"{peer} killed under an L3 job", 0) + 1
+            pending = rig.client.start_job(JOB_EXPERIMENT.name, "target", L3_JOB)
+            time.sleep(wait_s)
+            rig.restart(CASEBASE if peer == "casebase" else MAPPER, wait_answer=False)
+            result = pending.result(check=False)
+            refused = (result.state, result.status.code) == ("failed", Status.FAILED_PRECONDITION)
+            if peer == "mapper" and refused:  # the job asked the new mapper first: it has no mapping yet
+                assert "no mapping" in result.status.message, result.status.message
+            else:
+                assert (result.state, result.status.code) == ("done", Status.OK), (result.state, result.status.message)
+                outages = json.loads(result.result_json)["peer_outages"]
+                assert all(o["peer"] == peer for o in outages), outages
+            if peer == "mapper":
+                rig.relearn_mapping()
+            else:
+                rig.wait_for_casebase()
+            self.every_case_base_is_there()
 
         @rule()
         def describe(self):
@@ -314,7 +378,8 @@ def machine(rig: GraphRig):
 
 
 def _jobs():
-    """Plain SARSA(λ) on the 3D car (the agent's target simulator): one job to cancel, one to finish."""
+    """Plain SARSA(λ) on the 3D car (the agent's target simulator): one job to cancel, one to
+    finish; and an L3-SARSA(λ) job on the case base ``JOB_CASES`` (the mapping asked of the mapper)."""
     from dataclasses import replace
 
     from l3_bringup.experiments.settings import Experiment, load_experiment
@@ -322,11 +387,15 @@ def _jobs():
     small = {"trials": 2, "target": {"episodes": 30, "domain_options": {"max_steps": 300}}}
     exp = Experiment(load_experiment("demo", small))
     job = exp.target_job("SARSA(λ)")
-    return exp, job, replace(job, episodes=1)
+    l3 = exp.target_job("L3-SARSA(λ)")
+    l3 = replace(l3, episodes=10, heuristic=replace(l3.heuristic, case_base=JOB_CASES, mapping=None))
+    return exp, job, replace(job, episodes=1), l3
 
 
-JOB_EXPERIMENT, CANCELLED_JOB, NEXT_JOB = _jobs()
-CASEBASE, TARGET_SIM = 2, 1  # node indices in graph.NODES (sim source, sim target, casebase, mapper, agent)
+JOB_CASES = "jobcases"  # the L3 job's case base: built at the start, touched by no rule but kills
+JOB_EXPERIMENT, CANCELLED_JOB, NEXT_JOB, L3_JOB = _jobs()
+TARGET_SIM, CASEBASE, MAPPER = 1, 2, 3  # node indices in graph.NODES (sim source, sim target, casebase, mapper, agent)
+MAPPING_SETTINGS = {"iterations": 100_000, "parallel": 5000}
 GRAPH_PARAMETERS = {"source": {"lease_timeout_s": 3600.0}}
 
 
@@ -343,7 +412,7 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
     from l3_bringup.experiments.graph import NODES, GraphClient, launch_graph
     from l3_msgs.srv import ReleaseDomain, ResetDomain
 
-    assert NODES[CASEBASE][2] == "casebase" and NODES[TARGET_SIM][2] == "target"
+    assert NODES[CASEBASE][2] == "casebase" and NODES[TARGET_SIM][2] == "target" and NODES[MAPPER][2] == "mapper"
     tmp = Path(tmp)
     parameters = {**GRAPH_PARAMETERS, "casebase": {"data_directory": str(tmp / "data"),
                                                    "database": str(tmp / "cases.sqlite")}}  # fmt: skip
@@ -351,13 +420,15 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
     client = GraphClient(ns, context=context, timeout_s=30)
     try:
         client.wait_for_graph(timeout_s=60)
-        client.learn_mapping({"iterations": 100_000, "parallel": 5000}, "mountain_car_2d", "mountain_car_3d", 0)
+        client.learn_mapping(MAPPING_SETTINGS, "mountain_car_2d", "mountain_car_3d", 0)
         rig = GraphRig(graph, client, ns)
+        rig.build_job_cases()
         start = rig.call(ResetDomain, "source/reset", ResetDomain.Request(owner="setup", domain="mountain_car_2d",
                                                                            num_trials=1))  # fmt: skip
         assert start.status.code == Status.OK and rig.call(ReleaseDomain, "source/release", ReleaseDomain.Request(
             owner="setup")).status.code == Status.OK  # fmt: skip
         rig.model.tally.clear()
+        rig.model.faults.clear()
         run_state_machine_as_test(machine(rig), settings=settings(
             max_examples=examples, stateful_step_count=steps, deadline=None, database=None,
             derandomize=derandomize, suppress_health_check=list(HealthCheck)))  # fmt: skip
@@ -379,7 +450,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     rclpy.init()
     started = time.monotonic()
-    rules, steps = 14, 200  # a sequence of n rules sends about n / rules requests to each service
+    rules, steps = 15, 200  # a sequence of n rules sends about n / rules requests to each service
     with tempfile.TemporaryDirectory() as tmp:
         model = run("gs", tmp, examples=max(1, args.requests * rules // steps), steps=steps, derandomize=False)
     rclpy.try_shutdown()
@@ -388,6 +459,9 @@ def main(argv: list[str] | None = None) -> int:
     print("| service | answered OK (past every precondition) | refused |\n|---|---|---|")
     for service, t in sorted(model.tally.items()):
         print(f"| `{service}` | {t['ok']} ({t['ok'] / max(1, t['ok'] + t['refused']):.0%}) | {t['refused']} |")
+    print("| fault under a RunJob | times (each goal ended as documented) |\n|---|---|")
+    for fault, n in sorted(model.faults.items()):
+        print(f"| {fault} | {n} |")
     return 0
 
 

@@ -333,6 +333,29 @@ def test_a_store_killed_during_saves_keeps_the_old_or_the_new_case_base(tmp_path
         CaseStore(db)
 
 
+def test_a_csv_round_trip_keeps_every_action_in_its_order_and_the_description(tmp_path):
+    """A case base whose cases use only some of its actions, the first row's action not the
+    first name: the CSV file read back (with no names given, as the case-base node imports)
+    has the same action names in the same order, the same action indices, source domain and
+    construction; an empty case base keeps its names too (JSON always did)."""
+    some = CaseBase("some", "mountain_car_2d", ("x", "x_dot"), ("left", "neutral", "right"),
+                    problems=[[0.1, 0.0], [0.2, 0.0]], actions=[2, 0], expected_returns=[-1.0, -2.0],
+                    construction="argmin")  # fmt: skip
+    empty = CaseBase("empty", "acrobot", ("a",), ("torque+", "torque-"), problems=np.zeros((0, 1)),
+                     actions=np.zeros(0, dtype=np.int64), expected_returns=np.zeros(0))  # fmt: skip
+    for cb in (some, empty):
+        for fmt in ("csv", "json"):
+            back = import_file(export_file(cb, tmp_path / f"{cb.name}.{fmt}"))
+            assert (back.action_names, back.actions.tolist(), back.source_domain, back.construction) == (
+                cb.action_names, cb.actions.tolist(), cb.source_domain, cb.construction), fmt  # fmt: skip
+    (tmp_path / "odd.csv").write_text('# colour: "red"\nx,action,expected_return\n')
+    with pytest.raises(ValueError, match=re.escape("odd.csv line 1: expected '# key: value'")):
+        import_file(tmp_path / "odd.csv")
+    (tmp_path / "names.csv").write_text('# action_names: "left"\nx,action,expected_return\n')
+    with pytest.raises(ValueError, match="action_names must be a list of names"):
+        import_file(tmp_path / "names.csv")
+
+
 def test_import_names_the_line_of_a_malformed_file(tmp_path):
     """Issue 16: import rejects malformed files naming the line that is wrong."""
     head = "x,x_dot,action,expected_return,scope_x,scope_x_dot\n"

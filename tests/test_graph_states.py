@@ -21,3 +21,4 @@ def test_generated_sequences_of_requests_leave_the_graph_as_the_model_says(ros_c
         t = model.tally[service]
         assert t["ok"] >= 0.3 * (t["ok"] + t["refused"]), (service, t)
     assert model.tally["casebase/build"]["ok"] > 0 and model.tally["casebase/import"]["ok"] > 0, model.tally
+    assert set(model.faults) >= {"casebase killed under an L3 job", "mapper killed under an L3 job"}, model.faults

@@ -240,7 +240,9 @@ def _format(path: Path, file_format: str) -> str:
 
 
 def export_file(case_base: CaseBase, path: str | Path, file_format: str = "", *, overwrite: bool = False) -> Path:
-    """Write ``case_base`` as CSV (one row per case) or JSON (description + cases)."""
+    """Write ``case_base`` as CSV (``# key: JSON value`` lines for what rows cannot hold, the
+    source domain, construction and action names, then one row per case) or JSON (description
+    + cases)."""
     path = Path(path)
     fmt = _format(path, file_format)
     if path.exists() and not overwrite:
@@ -269,6 +271,10 @@ def export_file(case_base: CaseBase, path: str | Path, file_format: str = "", *,
         path.write_text(json.dumps(doc, indent=1))
         return path
     with path.open("w", newline="") as fh:
+        description = {"source_domain": case_base.source_domain, "construction": case_base.construction,
+                       "action_names": list(case_base.action_names)}  # fmt: skip
+        for key in CSV_DESCRIPTION:  # what the rows cannot say: every action in its index order, ...
+            fh.write(f"# {key}: {json.dumps(description[key])}\n")
         w = csv.writer(fh)
         w.writerow(
             [*case_base.state_names, "action", "expected_return", *(f"scope_{n}" for n in case_base.state_names)]
@@ -285,6 +291,34 @@ def export_file(case_base: CaseBase, path: str | Path, file_format: str = "", *,
     return path
 
 
+CSV_DESCRIPTION = ("source_domain", "construction", "action_names")  # a CSV file's "# key: JSON" lines
+
+
+def _csv_description(path: Path, lines: list[str]) -> tuple[dict, int]:
+    """The ``# key: JSON value`` lines that open a case-base CSV file (``CSV_DESCRIPTION``; a
+    file without them, as older exports and hand-written files are, has none), and how many."""
+    out, count = {}, 0
+    for count, text in enumerate(lines):
+        if not text.startswith("#"):
+            break
+        key, sep, value = text[1:].partition(":")
+        key = key.strip()
+        if not sep or key not in CSV_DESCRIPTION:
+            raise ValueError(f"{path} line {count + 1}: expected '# key: value', key one of {list(CSV_DESCRIPTION)}")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{path} line {count + 1}: {key}'s value is not JSON: {exc.msg}") from exc
+    else:
+        count = len(lines)
+    names = out.get("action_names", [])
+    if not (isinstance(names, list) and all(isinstance(n, str) for n in names)) or not all(
+        isinstance(out.get(k, ""), str) for k in ("source_domain", "construction")
+    ):
+        raise ValueError(f"{path}: action_names must be a list of names, source_domain and construction names")
+    return out, count
+
+
 def import_file(
     path: str | Path,
     file_format: str = "",
@@ -293,9 +327,10 @@ def import_file(
     source_domain: str = "",
     action_names: tuple[str, ...] = (),
 ) -> CaseBase:
-    """Read a case base written by ``export_file`` (CSV needs ``action_names`` only if the
-    file names actions the caller wants in a given order): a regular file of at most
-    ``MAX_IMPORT_BYTES``."""
+    """Read a case base written by ``export_file``: a regular file of at most
+    ``MAX_IMPORT_BYTES``. A CSV file's opening ``# key: value`` lines give its source domain,
+    construction and every action name in index order; without them (a hand-written file) the
+    actions are the names its rows use, in their first order, unless ``action_names`` gives them."""
     path = Path(path)
     if not path.exists():
         raise FileNotFoundError(f"case file {path} does not exist")
@@ -326,8 +361,9 @@ def import_file(
         except (KeyError, TypeError, IndexError, UnicodeDecodeError, RecursionError) as exc:
             raise ValueError(f"{path} is not a case-base JSON file: missing or malformed {exc}") from exc
     try:
-        with path.open(newline="", encoding="utf-8") as fh:
-            rows = list(csv.reader(fh))
+        lines = path.read_text(encoding="utf-8").splitlines(keepends=True)
+        described, skip = _csv_description(path, lines)
+        rows = list(csv.reader(lines[skip:]))
     except (csv.Error, UnicodeDecodeError) as exc:
         raise ValueError(f"{path} is not a case-base CSV file: {exc}") from exc
     if not rows or "action" not in rows[0]:
@@ -339,9 +375,12 @@ def import_file(
     if width not in (a + 2, 2 * a + 2):
         raise ValueError(f"{path} line 1: expected {a + 2} or {2 * a + 2} columns for {a} state variables "
                          f"(with the scopes), got {width}")  # fmt: skip
-    names = tuple(action_names) or tuple(dict.fromkeys(r[a] for r in rows[1:] if len(r) > a))
+    named = described.get("action_names")
+    names = tuple(action_names) or (
+        tuple(named) if named else tuple(dict.fromkeys(r[a] for r in rows[1:] if len(r) > a))
+    )
     problems, actions, returns, scopes = [], [], [], []
-    for line, r in enumerate(rows[1:], start=2):
+    for line, r in enumerate(rows[1:], start=2 + skip):
         if len(r) != width:
             raise ValueError(f"{path} line {line}: expected {width} fields, got {len(r)}")
         if r[a] not in names:
@@ -357,13 +396,14 @@ def import_file(
     try:
         return CaseBase(
             name=name or path.stem,
-            source_domain=source_domain,
+            source_domain=source_domain or described.get("source_domain", ""),
             state_names=state_names,
             action_names=names,
             problems=problems,
             actions=actions,
             expected_returns=returns,
             scopes=scopes if scopes else None,
+            construction=described.get("construction", "manual"),
         )
     except ValueError as exc:
         raise ValueError(f"{path}: {exc}") from exc
