@@ -114,6 +114,11 @@ algorithms:
     heuristic:
       type: cases
       use: values
+  L3-SARSA(λ)[values,scope]:
+    heuristic:
+      type: cases
+      use: values
+      value_reach: scope
 baseline: SARSA(λ)
 metrics:
   asymptote_window: 50
