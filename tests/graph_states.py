@@ -19,6 +19,7 @@ one in-range action per trial), so most ``step`` and ``map`` requests get past t
 preconditions and reach the code behind them; the tally counts how many did.
 
     python tests/graph_states.py --requests 10000    # the long run: that many requests per service
+                                                     # (the faults in every 25th sequence: --fault-every)
 
 ``tests/test_graph_states.py`` runs a short seed-fixed slice in the suite.
 """
@@ -68,9 +69,10 @@ class GraphModel:
 class GraphRig:
     """The running graph the machine talks to: its processes, a caller, the model."""
 
-    def __init__(self, graph, client, ns: str):
+    def __init__(self, graph, client, ns: str, fault_every: int = 1):
         self.graph, self.client, self.ns = graph, client, ns
         self.model = GraphModel()
+        self.fault_every, self.sequences = fault_every, 0  # faults (kills, cancels) in every n-th sequence
 
     def call(self, srv, sub: str, request):
         """The answer of ``/<ns>/<sub>`` to ``request`` (a documented code, counted)."""
@@ -167,10 +169,12 @@ def machine(rig: GraphRig):
     class GraphMachine(RuleBasedStateMachine):
         def __init__(self):
             super().__init__()
-            self.killed = False  # one kill per generated sequence at most (a restart takes seconds)
-            self.cancelled = False  # and one cancelled job
-            self.sim_killed = False  # and one simulator killed under a job
-            self.peer_killed = False  # and one case base or mapper killed under an L3 job
+            rig.sequences += 1
+            quiet = rig.sequences % rig.fault_every != 0  # a sequence without faults: none of the four below
+            self.killed = quiet  # one kill per generated sequence at most (a restart takes seconds)
+            self.cancelled = quiet  # and one cancelled job
+            self.sim_killed = quiet  # and one simulator killed under a job
+            self.peer_killed = quiet  # and one case base or mapper killed under an L3 job
 
         @rule(who=st.sampled_from(["holder", "holder", *OWNERS]),
               domain=st.sampled_from([*DOMAINS, "", "no_such_domain"]),
@@ -399,11 +403,13 @@ MAPPING_SETTINGS = {"iterations": 100_000, "parallel": 5000}
 GRAPH_PARAMETERS = {"source": {"lease_timeout_s": 3600.0}}
 
 
-def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=None) -> GraphModel:
+def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=None,
+        fault_every: int = 1) -> GraphModel:  # fmt: skip
     """Launch a graph under ``/ns`` (its data in ``tmp``), learn a mapping, bring the source
     simulator to the model's start (the 2D car, one trial, no lease), run ``examples`` generated
-    rule sequences of up to ``steps`` rules each (``derandomize``: the same ones on every run);
-    the model at the end."""
+    rule sequences of up to ``steps`` rules each (``derandomize``: the same ones on every run;
+    the kills and the cancel in every ``fault_every``-th sequence, each taking seconds); the
+    model at the end."""
     from pathlib import Path
 
     from hypothesis import HealthCheck, settings
@@ -421,7 +427,7 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
     try:
         client.wait_for_graph(timeout_s=60)
         client.learn_mapping(MAPPING_SETTINGS, "mountain_car_2d", "mountain_car_3d", 0)
-        rig = GraphRig(graph, client, ns)
+        rig = GraphRig(graph, client, ns, fault_every)
         rig.build_job_cases()
         start = rig.call(ResetDomain, "source/reset", ResetDomain.Request(owner="setup", domain="mountain_car_2d",
                                                                            num_trials=1))  # fmt: skip
@@ -447,12 +453,15 @@ def main(argv: list[str] | None = None) -> int:
 
     parser = argparse.ArgumentParser(description="the stateful test of the node graph, long")
     parser.add_argument("--requests", type=int, default=10_000, help="about this many requests per service")
+    parser.add_argument("--fault-every", type=int, default=25,
+                        help="kills and cancels in every n-th sequence (each takes seconds)")  # fmt: skip
     args = parser.parse_args(argv)
     rclpy.init()
     started = time.monotonic()
     rules, steps = 15, 200  # a sequence of n rules sends about n / rules requests to each service
     with tempfile.TemporaryDirectory() as tmp:
-        model = run("gs", tmp, examples=max(1, args.requests * rules // steps), steps=steps, derandomize=False)
+        model = run("gs", tmp, examples=max(1, args.requests * rules // steps), steps=steps, derandomize=False,
+                    fault_every=max(1, args.fault_every))  # fmt: skip
     rclpy.try_shutdown()
     print(f"{sum(sum(t.values()) for t in model.tally.values())} requests in {time.monotonic() - started:.0f} s; "
           "every answer documented, every node alive, every case base as the model says")  # fmt: skip

@@ -84,17 +84,17 @@ def demo(exp: Experiment, *, runs_dir, attach: str | None = None, workers: int |
             meta = run_dir / "logs" / "bag_metadata.yaml"
             settings = yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True)
             meta.write_text(yaml.safe_dump(run_metadata(settings), allow_unicode=True))
-            recorder = None
+            # the recorder's process starts now, so that a stop at any point after this closes its bags
+            recorder = _recorder(namespace, run_dir, meta, with_service_events=introspection != "off")
             try:
                 for name in client.wait_for_graph():
                     print(f"  discovered {name}", flush=True)
                 _one_call_each(client, exp.settings)
-                recorder = _start_recorder(namespace, run_dir, meta, with_service_events=introspection != "off")
+                recorder.start(RECORDER_WAIT_S + 30)
                 outputs = run_graph(exp, client, workers=workers, on_inprocess=record_inprocess)
             finally:
-                if recorder is not None:
-                    for line in recorder.stop():
-                        print(line, flush=True)
+                for line in recorder.stop():
+                    print(line, flush=True)
                 client.destroy()
         doc = write_run(exp, outputs, run_dir, backend="graph")
         (run_dir / "foxglove_layout.json").write_text(
@@ -114,19 +114,22 @@ LATCHED = QoSProfile(depth=100_000, history=HistoryPolicy.KEEP_LAST, reliability
                      durability=DurabilityPolicy.TRANSIENT_LOCAL)  # fmt: skip
 
 
-def _start_recorder(namespace: str, run_dir, metadata, *, with_service_events: bool, timeout_s: float = 120.0):
+RECORDER_WAIT_S = 120.0  # how long the recorder waits to match every recorded topic's publisher
+
+
+def _recorder(namespace: str, run_dir, metadata, *, with_service_events: bool):
     """``l3 record`` for ``/<namespace>`` into ``<run>/bag`` (and ``bag_services``) as a process
-    (``record.RecorderProcess``), its output in ``<run>/logs/recorder.log``; returns once it has
-    matched every topic of ``RECORDED_TOPICS`` (and the service events'), or raises
-    ``PeerUnavailable`` naming what it did not match (its log's last line)."""
+    (``record.RecorderProcess``, started here), its output in ``<run>/logs/recorder.log``; its
+    ``start`` returns once it has matched every topic of ``RECORDED_TOPICS`` (and the service
+    events'), or raises ``PeerUnavailable`` naming what it did not match (its log's last line)."""
     from l3_bringup.recording.record import RecorderProcess
 
     names = RECORDED_TOPICS + (SERVICE_EVENT_TOPICS if with_service_events else ())
-    args = ["--out", str(run_dir / "bag"), "--metadata", str(metadata), "--wait-s", str(timeout_s),
+    args = ["--out", str(run_dir / "bag"), "--metadata", str(metadata), "--wait-s", str(RECORDER_WAIT_S),
             *(a for t in names for a in ("--wait-for", t))]  # fmt: skip
     if with_service_events:
         args += ["--services-out", str(run_dir / "bag_services")]
-    return RecorderProcess(namespace, args, run_dir / "logs" / "recorder.log").start(timeout_s + 30)
+    return RecorderProcess(namespace, args, run_dir / "logs" / "recorder.log")
 
 
 def _one_call_each(client, settings: dict) -> None:
