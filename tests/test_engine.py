@@ -100,6 +100,7 @@ CONFIGS = {
     "case_seeded_values_matched_scope": {
         "heuristic": {**CASES, "use": "values", "value_projections": "matched", "value_reach": "scope"}
     },
+    "case_seeded_values_and_choice": {"heuristic": {**CASES, "use": "both"}, "schedule": {"xi_decay": 0.9}},
     "case_seeded_values_gaussian": {
         "heuristic": {**CASES, "use": "values", "similarity": "gaussian", "threshold": 0.2}
     },
@@ -127,7 +128,7 @@ def test_engine_equals_lockstep_runner(name):
     for key in ("returns", "steps", "xi", "heuristic_fraction"):
         np.testing.assert_array_equal(getattr(batch.curves, key), getattr(reference.curves, key), err_msg=key)
     np.testing.assert_array_equal(batch.agent.theta, reference.agent.theta)
-    steers = j.heuristic.type != "none" and not j.heuristic.seeds_values
+    steers = j.heuristic.steers_choice
     if steers:
         assert batch.curves.heuristic_fraction.max() > 0  # the heuristic did steer
     if j.transfer.method != "none":  # the prior did steer
@@ -136,10 +137,16 @@ def test_engine_equals_lockstep_runner(name):
             without, make_domain(j.domain, j.trials, j.seed, **options), case_base=cb, mapping=MAPPING
         )
         assert not np.array_equal(plain.agent.theta, batch.agent.theta)  # (the capped returns may agree)
-    if j.heuristic.seeds_values:  # the seeded values did steer, and nothing of H was used
+    if j.heuristic.seeds_values:  # the seeded values did steer (with use: values, nothing of H was used)
         plain = execute_batch(job(), make_domain(j.domain, j.trials, j.seed, **options))
         assert not np.array_equal(plain.agent.theta, batch.agent.theta)
-        assert batch.curves.heuristic_fraction.max() == 0 and batch.curves.cases is None
+        if not steers:
+            assert batch.curves.heuristic_fraction.max() == 0 and batch.curves.cases is None
+        else:  # use: both, the values acted beside the heuristic
+            choice = job(**{**CONFIGS[name], "heuristic": {**CONFIGS[name]["heuristic"], "use": "choice"}})
+            alone = execute_batch(choice, make_domain(j.domain, j.trials, j.seed, **options), case_base=cb,
+                                  mapping=MAPPING)  # fmt: skip
+            assert not np.array_equal(alone.agent.theta, batch.agent.theta)
         if j.heuristic.value_reach == "nearest":  # the level beyond the scope acted
             scope = job(**{**CONFIGS[name], "heuristic": {**CONFIGS[name]["heuristic"], "value_reach": "scope"}})
             within = execute_batch(scope, make_domain(j.domain, j.trials, j.seed, **options), case_base=cb,

@@ -110,6 +110,9 @@ def test_graph_equals_batch(l3_graph, ros_context):
         # (episodes long enough for them to reach the goal, where plain SARSA(λ) does not)
         exp.settings["algorithms"]["L3 [values]"] = {"heuristic": {"type": "cases", "use": "values"},
                                                      "domain_options": {"max_steps": 2000}}  # fmt: skip
+        # and both: the values and Eq. 3's heuristic, which fades (xi_decay)
+        exp.settings["algorithms"]["L3 [both]"] = {"heuristic": {"type": "cases", "use": "both"},
+                                                   "schedule": {"preset": "xi_decay", "xi_decay": 0.5}}  # fmt: skip
         transfers, _ = value_baselines(exp, batch_source, batch_map.target_to_source)
         curves = assert_targets_equal(client, exp, batch_cb, batch_map.target_to_source, transfers)
         # the heuristic really acted in the L3 run (the comparison is not vacuous)
@@ -122,6 +125,7 @@ def test_graph_equals_batch(l3_graph, ros_context):
         plain = inprocess.run_target(dataclasses.replace(values_job, heuristic=HeuristicSpec()), None, None,
                                      progress=False)  # fmt: skip
         assert not np.array_equal(curves["L3 [values]"].returns, plain.returns)  # the values steered
+        assert curves["L3 [both]"].heuristic_fraction.max() > 0 and curves["L3 [both]"].cases.uses.sum() > 0
 
         # a case base per trial: each trial's query goes to its own (here the source's cases with
         # the actions turned by the trial's index, so that no two trials' bases agree)

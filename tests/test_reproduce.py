@@ -39,7 +39,10 @@ def test_trust_runs_every_schedule_with_every_case_base(tmp_path, monkeypatch, c
     expected = {f"L3-SARSA(λ)[{s},{c}]" for s in reproduce.TRUST_SCHEDULES for c in reproduce.TRUST_CASE_BASES}
     seeded = {f"L3-SARSA(λ)[values,{c}{reach}]" for c in reproduce.TRUST_CASE_BASES
               for reach in ("", ",scope")}  # the case-seeded values, both reaches  # fmt: skip
-    assert set(labels) == {"SARSA(λ)", "L3-SARSA(λ)", "L3-SARSA(λ) [auto]", "TiMRLA", "MASTER"} | expected | seeded
+    both = {f"L3-SARSA(λ)[both,{s},{c}]" for s in reproduce.TRUST_SCHEDULES for c in reproduce.TRUST_CASE_BASES}
+    assert (
+        set(labels) == {"SARSA(λ)", "L3-SARSA(λ)", "L3-SARSA(λ) [auto]", "TiMRLA", "MASTER"} | expected | seeded | both
+    )
     master = metrics["value_transfer"]["master"]
     assert master["action_maps"]["[0, 1]"]["west"] == "left"  # the x pair's learned mapping
     assert set(metrics["TiMRLA"]) >= {"jumpstart", "transfer_ratio", "asymptote_vs_baseline"}

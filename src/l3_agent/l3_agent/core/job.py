@@ -25,7 +25,7 @@ from l3_common.retrieval import every_case_threshold
 HEURISTIC_TYPES = ("none", "hand_coded", "cases")
 # what retrieved cases do: steer the action choice (Eq. 3's H, the paper) | seed the values
 # (``heuristics.case_value_row``: Phi added to Q, no H in the choice)
-CASE_USES = ("choice", "values")
+CASE_USES = ("choice", "values", "both")
 # whose return R the seeded values start from: the sum over the projections' nearest cases (each
 # projection is one source task the target must solve) | the case Eq. 11 matched
 VALUE_PROJECTIONS = ("sum", "matched")
@@ -68,7 +68,7 @@ class HeuristicSpec:
     projections: tuple[tuple[int, ...], ...] | None = None  # Eq. 11 read-outs of a target state
     action_projection: tuple[int, ...] | None = None  # projection each target action acts on
     mapping: tuple[int, ...] | None = None  # target->source; None = ask the mapper
-    use: str = "choice"  # cases: choice (Eq. 3) | values (case-seeded values, CASE_USES)
+    use: str = "choice"  # cases: choice (Eq. 3) | values (case-seeded values) | both (CASE_USES)
     value_scale: float = 1.0  # values: Phi's scale of a case's return R (target per source reward)
     value_margin: float = 1.0  # values: how far below scale*R the other actions start (target reward)
     value_projections: str = "sum"  # values: R summed over every projection's nearest case | matched (Eq. 11's)
@@ -84,8 +84,8 @@ class HeuristicSpec:
             raise ValueError(f"unknown hand-coded rules {self.rules!r}; known: {sorted(HAND_CODED_RULES)}")
         if self.use not in CASE_USES:
             raise ValueError(f"unknown heuristic use {self.use!r}; expected one of {CASE_USES}")
-        if self.use == "values" and self.type != "cases":
-            raise ValueError("heuristic use 'values' needs heuristic type 'cases'")
+        if self.use != "choice" and self.type != "cases":
+            raise ValueError(f"heuristic use {self.use!r} needs heuristic type 'cases'")
         if self.per_trial and self.type != "cases":
             raise ValueError("heuristic per_trial (a case base per trial) needs heuristic type 'cases'")
         if self.value_projections not in VALUE_PROJECTIONS:
@@ -98,8 +98,13 @@ class HeuristicSpec:
 
     @property
     def seeds_values(self) -> bool:
-        """The cases seed the learner's values (``use: values``) instead of steering its choice."""
-        return self.type == "cases" and self.use == "values"
+        """The cases seed the learner's values (``use: values``, or ``both``: besides steering its choice)."""
+        return self.type == "cases" and self.use in ("values", "both")
+
+    @property
+    def steers_choice(self) -> bool:
+        """A heuristic enters the action choice (Eq. 3): rules, or cases used for the choice."""
+        return self.type != "none" and self.use != "values"
 
     @property
     def resolved_kind(self) -> str:
@@ -309,9 +314,11 @@ def execute(
     agent = make_agent(job)
     heuristic = make_heuristic(job, retriever, mapping)
     advice = None
-    if job.heuristic.seeds_values:  # the cases seed Q (Phi); the choice has no H
+    if job.heuristic.seeds_values:  # the cases seed Q (Phi); with use: values the choice has no H
         spec = job.heuristic
-        cases, heuristic = heuristic, None
+        cases = heuristic
+        if not spec.steers_choice:
+            heuristic = None
 
         def advice(states: np.ndarray, rows: np.ndarray) -> np.ndarray:
             return cases.values(states, spec.value_scale, spec.value_margin, spec.value_projections == "sum", rows)

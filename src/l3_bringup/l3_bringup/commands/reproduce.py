@@ -544,7 +544,9 @@ def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
     (``schedules:`` of the config) with every case base, labelled ``L3-SARSA(λ)[schedule,case base]``,
     the case-seeded values with every case base, ``L3-SARSA(λ)[values,case base]``
     (``heuristic.use: values``: the cases seed Q, no H in the choice), the same with
-    ``value_reach: scope``, ``L3-SARSA(λ)[values,case base,scope]``, and the paper's learner
+    ``value_reach: scope``, ``L3-SARSA(λ)[values,case base,scope]``, the values with Eq. 3's
+    heuristic under every named schedule, ``L3-SARSA(λ)[both,schedule,case base]``
+    (``heuristic.use: both``), and the paper's learner
     with the state mapping learned, ``L3-SARSA(λ) [auto]`` (``projections: auto``)."""
     cases = {"heuristic": {"type": "cases"}}
     paper = {**cases, "schedule": {"preset": "paper"}, "case_base": {"construction": "argmax"}}
@@ -557,6 +559,11 @@ def trust_algorithms(schedules: tuple[str, ...] = TRUST_SCHEDULES,
         for construction in case_bases:
             out[f"L3-SARSA(λ)[{schedule},{construction}]"] = {
                 **cases, "schedule": {"preset": schedule}, "case_base": {"construction": construction}}  # fmt: skip
+    for schedule in schedules:
+        for construction in case_bases:
+            out[f"L3-SARSA(λ)[both,{schedule},{construction}]"] = {
+                "heuristic": {"type": "cases", "use": "both"}, "schedule": {"preset": schedule},
+                "case_base": {"construction": construction}}  # fmt: skip
     for construction in case_bases:
         for reach, tag in (("nearest", ""), ("scope", ",scope")):
             out[f"L3-SARSA(λ)[values,{construction}{tag}]"] = {

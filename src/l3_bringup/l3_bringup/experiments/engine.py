@@ -143,7 +143,7 @@ def heuristic_kernel(job: LearningJob, case_base: CaseBase | None, mapping: np.n
     return HeuristicKernel(
         **{
             **base,
-            "type": NO_HEURISTIC if spec.seeds_values else CASES,
+            "type": CASES if spec.steers_choice else NO_HEURISTIC,
             "advice": spec.seeds_values,
             "case_returns": np.ascontiguousarray(case_base.expected_returns, dtype=np.float64),
             "value_scale": float(spec.value_scale),
