@@ -3,6 +3,8 @@ and mcap; counts match what was stepped."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 pytestmark = pytest.mark.ros
@@ -101,9 +103,15 @@ def test_l3_record_is_a_process_that_keeps_what_its_selection_says(graph, caller
     env = {**os.environ, "ROS_DOMAIN_ID": str(ros_context.get_domain_id())}
     proc = subprocess.Popen([sys.executable, "-m", "l3_bringup.cli", "record", "recp", "--out", str(bag),
                              "--include", "^source/", "--exclude", "markers$", "--rate", "state$=4"],
-                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)  # fmt: skip
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env,
+                            start_new_session=True)  # fmt: skip
     try:
         assert proc.stdout.readline().startswith("recording /recp to")
+        # it yields the CPU: niceness 19, its own session's autogroup at 10 where the kernel has them
+        assert os.getpriority(os.PRIO_PROCESS, proc.pid) == 19
+        group = Path(f"/proc/{proc.pid}/autogroup")
+        if group.exists():
+            assert group.read_text().split()[-1] == "10", group.read_text()
         wait_until(lambda: sim.state_pub.get_subscription_count() and sim.action_pub.get_subscription_count(), 20,
                    message="the recorder matched")  # fmt: skip
         caller.call(ResetDomain, "/recp/source/reset", ResetDomain.Request(seed=-1))

@@ -9,6 +9,7 @@ traceback. A node started by ``l3`` (``l3_bringup.experiments.graph``) is told i
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import os
 import signal
@@ -42,6 +43,31 @@ def spin_until_shutdown(node, executor=None) -> None:
 
 PARENT_PID_ENV = "L3_PARENT_PID"
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
+
+
+AUTOGROUP = "/proc/self/autogroup"
+
+
+def lower_priority(niceness: int, group_niceness: int) -> bool:
+    """Run this process at ``niceness`` (``os.nice``) and, where the kernel schedules by
+    autogroup (``/proc/sys/kernel/sched_autogroup_enabled``, sched(7)), its autogroup at
+    ``group_niceness``: a process in a session of its own (``start_new_session``, as every
+    process ``l3`` starts) shares the CPU with the other sessions as a group whatever its own
+    nice value, so only the group's value makes it yield to them (a group at 19 gets about 1.5 %
+    of a core that a group at 0 wants, one at 10 about 10 %). The group's value is set only when
+    this process leads its session (its group is its own: from a terminal, ``l3 record`` must not
+    lower the terminal's). Raising a nice value needs no privilege; a step the system refuses is
+    skipped. True when the autogroup's value was set."""
+    with contextlib.suppress(OSError):
+        os.nice(niceness - os.nice(0))
+    if os.getsid(0) != os.getpid():
+        return False
+    try:
+        with open(AUTOGROUP, "w") as fh:
+            fh.write(str(group_niceness))
+        return True
+    except OSError:
+        return False
 
 
 def die_with_parent() -> None:

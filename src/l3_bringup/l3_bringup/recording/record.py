@@ -9,15 +9,17 @@ by default ``recorder.DEFAULT_SELECTION``: every topic, the markers at 5 per sec
 rosbag2 MCAP bag, until SIGINT or SIGTERM (or the death of a parent that named itself in
 ``L3_PARENT_PID``, as ``l3 demo`` does); then it goes on until no message has arrived for
 ``--quiet-s`` (the tail of a run is in the bag), closes the bag and prints what it recorded.
-The whole process runs at niceness ``RECORDER_NICENESS``: it yields the CPU to the graph it
-records, and it shares no interpreter (no GIL) with the process that drives the graph.
+The whole process runs at niceness ``RECORDER_NICENESS``, and its session's autogroup, where
+the kernel schedules by autogroup, at ``RECORDER_GROUP_NICENESS``
+(``l3_common.lifecycle.lower_priority``): it yields the CPU to the graph it records without
+starving on a busy machine, and it shares no interpreter (no GIL) with the process that drives
+the graph.
 ``--metadata`` names a YAML mapping of strings stored as the bag's custom metadata (``l3
 demo`` writes the run's settings, seeds, versions and commit there).
 """
 
 from __future__ import annotations
 
-import contextlib
 import os
 import time
 from pathlib import Path
@@ -26,6 +28,7 @@ import yaml
 
 from l3_bringup.recording.recorder import (
     DEFAULT_SELECTION,
+    RECORDER_GROUP_NICENESS,
     RECORDER_NICENESS,
     BagWriter,
     TopicSelection,
@@ -61,14 +64,13 @@ def record(namespace: str, out: Path, selection: TopicSelection, *, services_out
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from l3_common.lifecycle import die_with_parent
+    from l3_common.lifecycle import die_with_parent, lower_priority
 
     die_with_parent()  # (a parent that names itself in L3_PARENT_PID: its death is a SIGTERM, a clean stop)
     meta = yaml.safe_load(Path(metadata).read_text()) if metadata else {}
     if not isinstance(meta, dict):
         raise ValueError(f"--metadata {metadata}: a YAML mapping of strings, got {type(meta).__name__}")
-    with contextlib.suppress(OSError):
-        os.nice(RECORDER_NICENESS - os.nice(0))
+    lower_priority(RECORDER_NICENESS, RECORDER_GROUP_NICENESS)
     # (no rclpy signal handler: a stop must not shut the context down before the tail is in)
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     meta = {str(k): str(v) for k, v in meta.items()}

@@ -159,6 +159,7 @@ def wait_until_quiet(bag: BagWriter, quiet_s: float = 0.5, timeout_s: float = 30
 
 
 RECORDER_NICENESS = 19  # the recorder's spin thread; the nodes it records run at 0
+RECORDER_GROUP_NICENESS = 10  # ``l3 record``'s autogroup, against the nodes' sessions at 0 (lifecycle.lower_priority)
 
 
 @dataclass(frozen=True)
