@@ -187,21 +187,24 @@ def _mask_for(i, state, hk, sched, srule, mask_row, prior_row, point, stack):
     row of the mask, and the case behind them into its schedule (``note_case``); with advice,
     the case-seeded values Phi(state, .) into its prior row. ``point`` and ``stack`` are its
     retrieval scratch rows."""
+    favoured = -1
     if hk.advice:  # one query per projection, reaching value_bound, gives the projections' sum and
         # Eq. 11's case (the nearest over them; in the retrieval's scope when its cost is within bound)
         near, cost, projection, total = best_case_and_sum(hk.tree, hk.grid, state, hk.projections, hk.metric,
                                                           hk.value_bound, point, stack, hk.case_returns)  # fmt: skip
-        case = _mask_of_case(near if cost <= hk.bound else -1, projection, hk, mask_row)
+        favoured = _mask_of_case(near if cost <= hk.bound else -1, projection, hk, mask_row)
         if hk.value_reach:
             value = 0.0 if near < 0 else (total if hk.value_sum else hk.case_returns[near])
         else:
-            value = 0.0 if case < 0 else (total if hk.value_sum else hk.case_returns[case])
+            value = 0.0 if favoured < 0 else (total if hk.value_sum else hk.case_returns[favoured])
         case_value_row(mask_row, value, hk.value_scale, hk.value_margin, prior_row)
     case = -1
     if hk.type == NO_HEURISTIC or not heuristic_on(i, sched, srule):
         mask_row.fill(False)
     elif hk.type == STATE_RULES:
         rule_mask_row(state, hk.rule_index, hk.rule_sign, hk.rule_bound, hk.rule_action, mask_row)
+    elif hk.advice:  # (use: both) the advice's query left Eq. 12's mask in mask_row and its case
+        case = favoured
     else:
         case = _case_mask(state, hk, mask_row, point, stack)
     note_case(i, case, sched, srule)
