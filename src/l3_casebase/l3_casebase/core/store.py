@@ -312,10 +312,11 @@ def _csv_description(path: Path, lines: list[str]) -> tuple[dict, int]:
     else:
         count = len(lines)
     names = out.get("action_names", [])
-    if not (isinstance(names, list) and all(isinstance(n, str) for n in names)) or not all(
-        isinstance(out.get(k, ""), str) for k in ("source_domain", "construction")
-    ):
-        raise ValueError(f"{path}: action_names must be a list of names, source_domain and construction names")
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"{path}: action_names must be a list of names")
+    for key in ("source_domain", "construction"):
+        if not isinstance(out.get(key, ""), str):
+            raise ValueError(f"{path}: {key} must be a name")
     return out, count
 
 
