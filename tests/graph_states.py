@@ -65,6 +65,9 @@ class GraphModel:
         entry = self.tally.setdefault(service, {"ok": 0, "refused": 0})
         entry["ok" if code == Status.OK else "refused"] += 1
 
+    def injected(self, fault: str) -> None:
+        self.faults[fault] = self.faults.get(fault, 0) + 1
+
 
 class GraphRig:
     """The running graph the machine talks to: its processes, a caller, the model."""
@@ -328,7 +331,7 @@ def machine(rig: GraphRig):
             failed with UNAVAILABLE, or done if it was quicker; the simulator started again, the
             agent runs the next goal to its end."""
             self.sim_killed = True
-            m.faults["simulator killed under a job"] = m.faults.get("simulator killed under a job", 0) + 1
+            m.injected("simulator killed under a job")
             pending = rig.client.start_job(JOB_EXPERIMENT.name, "target", CANCELLED_JOB)
             time.sleep(wait_s)
             rig.restart(TARGET_SIM, wait_answer=False)
@@ -346,7 +349,7 @@ def machine(rig: GraphRig):
             peer's); the node started again (the mapper then learns its mapping again), every
             case base is as the model says."""
             self.peer_killed = True
-            m.faults[f"{peer} killed under an L3 job"] = m.faults.get(f"{peer} killed under an L3 job", 0) + 1
+            m.injected(f"{peer} killed under an L3 job")
             pending = rig.client.start_job(JOB_EXPERIMENT.name, "target", L3_JOB)
             time.sleep(wait_s)
             rig.restart(CASEBASE if peer == "casebase" else MAPPER, wait_answer=False)
