@@ -44,6 +44,7 @@ OWNERS = ("alice", "bob")
 DOMAINS = {"mountain_car_2d": (2, 3), "mountain_car_3d": (4, 5)}  # name: (dimension, actions)
 CASE_NAMES = ("cb1", "cb2", "cb3")
 FILES = ("out/a.csv", "out/b.json", "../outside.csv", "/etc/l3.csv")
+PEERS = ("casebase", "mapper")  # the L3 job's peers a fault kills, in turn
 TARGET_ACTIONS = ("neutral", "west", "east", "south", "north")  # the 3D car's, the mapper's target
 CB_FIELDS = {"source_domain": "mountain_car_2d", "state_names": ["x", "x_dot"],
              "action_names": ["left", "neutral", "right"]}  # fmt: skip
@@ -106,15 +107,26 @@ class GraphRig:
     def relearn_mapping(self) -> None:
         """Until the restarted mapper answers (it keeps no mapping across a restart), then its
         mapping learned again as at the start: the source simulator's lease given up by its
-        holder, the learning resets it to ``parallel`` 2D cars and releases it (the model too)."""
+        holder, the learning (``parallel`` 2D cars), then the simulator brought back to the
+        model's start (``source_to_start``)."""
         from l3_msgs.srv import MapAction, ReleaseDomain
 
         self._answered(MapAction, "mapper/map", MapAction.Request(target_action=TARGET_ACTIONS[0]))
-        m = self.model
-        if m.holder is not None:
-            self.call(ReleaseDomain, "source/release", ReleaseDomain.Request(owner=m.holder))
+        if self.model.holder is not None:
+            self.call(ReleaseDomain, "source/release", ReleaseDomain.Request(owner=self.model.holder))
         self.client.learn_mapping(MAPPING_SETTINGS, "mountain_car_2d", "mountain_car_3d", 0)
-        m.holder, m.domain, m.trials = None, "mountain_car_2d", MAPPING_SETTINGS["parallel"]
+        self.source_to_start()
+
+    def source_to_start(self) -> None:
+        """The source simulator at the model's start: the 2D car, one trial, no lease."""
+        from l3_msgs.srv import ReleaseDomain, ResetDomain
+
+        start = self.call(ResetDomain, "source/reset", ResetDomain.Request(owner="setup", domain="mountain_car_2d",
+                                                                            num_trials=1))  # fmt: skip
+        assert start.status.code == Status.OK, start.status.message
+        done = self.call(ReleaseDomain, "source/release", ReleaseDomain.Request(owner="setup"))
+        assert done.status.code == Status.OK, done.status.message
+        self.model.holder, self.model.domain, self.model.trials = None, "mountain_car_2d", 1
 
     def build_job_cases(self, num_cases: int = 40) -> None:
         """The L3 job's case base, 2D-car cases over the car's box (in the model too)."""
@@ -290,8 +302,11 @@ def machine(rig: GraphRig):
             if valid:
                 m.files[path] = m.cases[name]
 
-        @rule(name=st.sampled_from(CASE_NAMES), path=st.sampled_from(FILES))
-        def import_(self, name, path):
+        @rule(name=st.sampled_from(CASE_NAMES), data=st.data())
+        def import_(self, name, data):
+            # mostly a file the graph holds (an import gets past its checks), else any of FILES
+            held = sorted(m.files)
+            path = data.draw(st.sampled_from(held) if held and data.draw(st.booleans()) else st.sampled_from(FILES))
             answer = rig.call(CaseBaseFile, "casebase/import", CaseBaseFile.Request(name=name, path=path,
                                                                                       overwrite=True))  # fmt: skip
             assert (answer.status.code == Status.OK) == (path in m.files), (name, path, answer.status.message)
@@ -342,13 +357,14 @@ def machine(rig: GraphRig):
             assert rig.client.run_job(JOB_EXPERIMENT.name, "target", NEXT_JOB)["curves"]
 
         @precondition(lambda self: not self.peer_killed)
-        @rule(peer=st.sampled_from(["casebase", "mapper"]), wait_s=st.sampled_from([0.05, 0.3, 1.0]))
-        def kill_a_peer_mid_job(self, peer, wait_s):
-            """The case-base or mapper node killed ``wait_s`` into an L3 RunJob: the goal runs to
-            its end (plain RL while the peer is gone: done, OK, every outage it lists that
-            peer's); the node started again (the mapper then learns its mapping again), every
-            case base is as the model says."""
+        @rule(wait_s=st.sampled_from([0.05, 0.3, 1.0]))
+        def kill_a_peer_mid_job(self, wait_s):
+            """The case-base or mapper node (in turn: the case base first) killed ``wait_s`` into
+            an L3 RunJob: the goal runs to its end (plain RL while the peer is gone: done, OK,
+            every outage it lists that peer's); the node started again (the mapper then learns
+            its mapping again), every case base is as the model says."""
             self.peer_killed = True
+            peer = PEERS[sum(m.faults.get(f"{p} killed under an L3 job", 0) for p in PEERS) % len(PEERS)]
             m.injected(f"{peer} killed under an L3 job")
             pending = rig.client.start_job(JOB_EXPERIMENT.name, "target", L3_JOB)
             time.sleep(wait_s)
@@ -419,7 +435,6 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
     from hypothesis.stateful import run_state_machine_as_test
 
     from l3_bringup.experiments.graph import NODES, GraphClient, launch_graph
-    from l3_msgs.srv import ReleaseDomain, ResetDomain
 
     assert NODES[CASEBASE][2] == "casebase" and NODES[TARGET_SIM][2] == "target" and NODES[MAPPER][2] == "mapper"
     tmp = Path(tmp)
@@ -432,10 +447,7 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
         client.learn_mapping(MAPPING_SETTINGS, "mountain_car_2d", "mountain_car_3d", 0)
         rig = GraphRig(graph, client, ns, fault_every)
         rig.build_job_cases()
-        start = rig.call(ResetDomain, "source/reset", ResetDomain.Request(owner="setup", domain="mountain_car_2d",
-                                                                           num_trials=1))  # fmt: skip
-        assert start.status.code == Status.OK and rig.call(ReleaseDomain, "source/release", ReleaseDomain.Request(
-            owner="setup")).status.code == Status.OK  # fmt: skip
+        rig.source_to_start()
         rig.model.tally.clear()
         rig.model.faults.clear()
         run_state_machine_as_test(machine(rig), settings=settings(
