@@ -13,6 +13,7 @@ where the simulation puts them).
 
 from __future__ import annotations
 
+import functools
 import itertools
 from dataclasses import dataclass
 
@@ -55,18 +56,13 @@ def mountain_car_scene(state: np.ndarray, trial: int, slot: int, position_min: f
     y0 = slot * TRIAL_SPACING
     axes = len(state) // 2
     if axes == 1:
-        track = tuple((float(q), 0.0, float(height(q))) for q in np.linspace(position_min, position_max, 37))
+        track = _track(position_min, position_max)
         x = float(state[0])
         return [Shape("line_strip", trial, (0.0, y0, 0.0), IDENTITY, (0.01, 0.0, 0.0), TRACK, track, static=True),
                 Shape("cylinder", trial, (goal_position, y0, float(height(goal_position)) + 0.1), IDENTITY,
                       (0.01, 0.01, 0.2), GOAL, static=True),
                 Shape("sphere", trial, (x, y0, float(height(x)) + 0.04), IDENTITY, (0.08,) * 3, CAR)]  # fmt: skip
-    grid = np.linspace(position_min, position_max, SURFACE_GRID)
-    lines = []  # the surface height(x) + height(y) as a wireframe: segments along x and along y
-    for a in grid:
-        for b0, b1 in itertools.pairwise(grid):
-            lines += [(b0, a), (b1, a), (a, b0), (a, b1)]
-    wire = tuple((float(x), float(y), float(height(x) + height(y))) for x, y in lines)
+    wire = _surface_wire(position_min, position_max)
     x, y = float(state[0]), float(state[2])
     centre, extent = (goal_position + position_max) / 2, position_max - goal_position
     return [Shape("line_list", trial, (0.0, y0, 0.0), IDENTITY, (0.005, 0.0, 0.0), TRACK, wire, static=True),
@@ -74,6 +70,25 @@ def mountain_car_scene(state: np.ndarray, trial: int, slot: int, position_min: f
                   (extent, extent, 0.02), GOAL, static=True),
             Shape("sphere", trial, (x, y0 + y, float(height(x) + height(y)) + 0.04), IDENTITY, (0.08, 0.08, 0.08),
                   CAR)]  # fmt: skip
+
+
+@functools.cache
+def _track(position_min: float, position_max: float) -> tuple[tuple[float, float, float], ...]:
+    """The 2D car's track, 37 points of ``height`` (computed once per range: a scene is drawn
+    at the observers' rate, from the simulator's control path)."""
+    return tuple((float(q), 0.0, float(height(q))) for q in np.linspace(position_min, position_max, 37))
+
+
+@functools.cache
+def _surface_wire(position_min: float, position_max: float) -> tuple[tuple[float, float, float], ...]:
+    """The 3D car's surface ``height(x) + height(y)`` as a wireframe, segments along x and
+    along y over ``SURFACE_GRID`` grid lines (computed once per range, as ``_track``)."""
+    grid = np.linspace(position_min, position_max, SURFACE_GRID)
+    lines = []
+    for a in grid:
+        for b0, b1 in itertools.pairwise(grid):
+            lines += [(b0, a), (b1, a), (a, b0), (a, b1)]
+    return tuple((float(x), float(y), float(height(x) + height(y))) for x, y in lines)
 
 
 def acrobot_scene(state: np.ndarray, trial: int, slot: int) -> list[Shape]:
