@@ -112,6 +112,22 @@ def test_humanoid_reproduction_writes_its_folder(what, tmp_path, monkeypatch, ca
         assert (run_dir / "plots" / "fig10.png").is_file() and (run_dir / "plots" / "fig11.png").is_file()
 
 
+
+def test_a_run_of_one_learner_without_a_baseline_writes_its_folder(tmp_path, monkeypatch, capsys):
+    """``baseline: null`` (a learner run alone, e.g. L3-Q with a case base per trial, read against
+    another run's baseline): the folder is written with no metric against a baseline (the |T|
+    curves and the jumpstart need one; this ended in a KeyError after the whole run)."""
+    pytest.importorskip("pybullet")
+    monkeypatch.chdir(tmp_path)
+    overrides = {**HUMANOID_TINY, "algorithms": ["L3-Q"], "baseline": None,
+                 "source": {**HUMANOID_TINY["source"], "case_trial": "per_trial"}}  # fmt: skip
+    run_dir = tmp_path / reproduce.fig8("humanoid", overrides=overrides, place=Placement(workers=1))
+    metrics = json.loads((run_dir / "metrics.json").read_text())
+    assert metrics["run"]["algorithms"] == ["L3-Q"] and metrics["run"]["baseline"] is None
+    assert metrics["L3-Q"]["jumpstart"] is None and metrics["comparisons"] == []
+    assert "| L3-Q |" in (run_dir / "fig8.md").read_text()
+    assert (run_dir / "plots" / "learning_curves.png").is_file()
+
 def test_pairing_rolls_out_each_l3_learners_case_policy(tmp_path, monkeypatch, capsys):
     """`l3 reproduce pairing`: per L3 learner (the paper's pairing and the torso-pitch variant)
     the case policy's goals and attempts over one episode of every robot."""

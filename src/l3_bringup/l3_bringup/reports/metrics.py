@@ -180,8 +180,11 @@ def _ratio(base_total: float, total: float) -> float:
     return total / base_total if base_total else float("inf") if total > 0 else 1.0
 
 
-def t_curves(curves: dict[str, np.ndarray], reference: str, confidence: float = 0.99) -> dict[str, np.ndarray]:
-    """|T| per episode of every other learner against ``reference`` (the curves of Figs. 4, 9)."""
+def t_curves(curves: dict[str, np.ndarray], reference: str | None, confidence: float = 0.99) -> dict[str, np.ndarray]:
+    """|T| per episode of every other learner against ``reference`` (the curves of Figs. 4, 9);
+    none with ``reference`` None (a run with ``baseline: null``)."""
+    if reference is None:
+        return {}
     return {k: t_test(v, curves[reference], confidence)[0] for k, v in curves.items() if k != reference}
 
 

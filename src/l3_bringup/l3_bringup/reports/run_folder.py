@@ -164,8 +164,8 @@ def write_run(exp: Experiment, outputs: RunOutputs, run_dir: Path, *, backend: s
         window=window,
         title=f"{s['source']['domain']}: source learning",
     )
-    if len(perf) > 1:
-        reference = next((k for k in perf if k.startswith("L3")), exp.baseline)
+    reference = next((k for k in perf if k.startswith("L3")), exp.baseline)
+    if len(perf) > 1 and reference is not None:
         plots.t_curves(perf, reference, run_dir / "plots" / "t_test.png")
     table = format_table2(metrics, PAPER_TABLE2)
     doc["run"]["table"] = table
