@@ -112,7 +112,6 @@ def test_humanoid_reproduction_writes_its_folder(what, tmp_path, monkeypatch, ca
         assert (run_dir / "plots" / "fig10.png").is_file() and (run_dir / "plots" / "fig11.png").is_file()
 
 
-
 def test_a_run_of_one_learner_without_a_baseline_writes_its_folder(tmp_path, monkeypatch, capsys):
     """``baseline: null`` (a learner run alone, e.g. L3-Q with a case base per trial, read against
     another run's baseline): the folder is written with no metric against a baseline (the |T|
@@ -127,6 +126,7 @@ def test_a_run_of_one_learner_without_a_baseline_writes_its_folder(tmp_path, mon
     assert metrics["L3-Q"]["jumpstart"] is None and metrics["comparisons"] == []
     assert "| L3-Q |" in (run_dir / "fig8.md").read_text()
     assert (run_dir / "plots" / "learning_curves.png").is_file()
+
 
 def test_pairing_rolls_out_each_l3_learners_case_policy(tmp_path, monkeypatch, capsys):
     """`l3 reproduce pairing`: per L3 learner (the paper's pairing and the torso-pitch variant)
