@@ -54,6 +54,22 @@ def test_every_problem_is_its_own_line():
                                                                 "metrics.confidence"]  # fmt: skip
 
 
+@pytest.mark.parametrize("how", ["file", "set"])
+def test_off_on_yes_and_no_are_words_not_booleans(how, tmp_path):
+    """YAML 1.1 (PyYAML's default) reads ``off`` as False: ``--set
+    recording.service_introspection=off`` was refused as "False is not one of ['off',
+    'metadata', 'contents']". Settings read YAML 1.2's booleans: only true and false."""
+    if how == "file":
+        path = tmp_path / "mine.yaml"
+        path.write_text(f"base: {CONFIG_DIR / 'demo.yaml'}\nrecording:\n  service_introspection: off\n")
+        settings = load_experiment(str(path))
+    else:
+        settings = load_experiment("demo", command_line_overrides(sets=["recording.service_introspection=off"]))
+    assert checked_experiment(settings).settings["recording"]["service_introspection"] == "off"
+    on = load_experiment("humanoid", command_line_overrides(sets=["target.domain_options.start_outside_goal=True"]))
+    assert checked_experiment(on).settings["target"]["domain_options"]["start_outside_goal"] is True
+
+
 def test_a_list_of_labels_runs_only_those_learners():
     full = load_experiment("humanoid")
     exp = checked_experiment(load_experiment("humanoid", command_line_overrides(

@@ -40,6 +40,7 @@ from l3_bringup.experiments.settings import (
     checked_experiment,
     config_path,
     load_experiment,
+    read_yaml,
     select_learners,
     set_dotted,
 )
@@ -70,7 +71,7 @@ def _set_dotted(settings: dict, key: str, value) -> None:
 def load_sweep(path: str | Path) -> tuple[str, list[SweepPoint]]:
     """The sweep's name and its points; errors name the bad key."""
     path = config_path(str(path))  # a path, or the name of a packaged sweep file
-    spec = yaml.safe_load(path.read_text()) or {}
+    spec = read_yaml(path.read_text()) or {}
     unknown = sorted(set(spec) - {"sweep", "experiment", "overrides", "grid"})
     if unknown:
         raise UsageError(f"sweep file {path}: unknown key(s) {unknown}")

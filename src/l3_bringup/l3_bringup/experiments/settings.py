@@ -8,6 +8,7 @@ resolved settings; the run folder stores them as ``config.yaml``.
 from __future__ import annotations
 
 import copy
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -24,6 +25,27 @@ PER_TRIAL = "per_trial"  # source.case_trial: a case base per target trial, each
 AUTO = "auto"  # target.projections / action_projection: learned by the state-mapping stage
 CASE_SEED_STRIDE = 16  # per-trial case bases: trial t samples with the shared base's seed + 16 (t + 1)
 CONFIG_DIR = Path(__file__).resolve().parents[2] / "config"
+
+
+class _Yaml12Loader(yaml.SafeLoader):
+    """PyYAML's safe loader with YAML 1.2's booleans: only ``true`` and ``false`` (any case
+    PyYAML's core schema allows). YAML 1.1, PyYAML's default, also reads ``off``, ``on``,
+    ``yes``, ``no``, ``y`` and ``n`` as booleans, so ``--set recording.service_introspection=off``
+    or ``service_introspection: off`` in a file arrived as ``False``."""
+
+
+_BOOL = "tag:yaml.org,2002:bool"
+_Yaml12Loader.yaml_implicit_resolvers = {
+    first: [(tag, rx) for tag, rx in resolvers if tag != _BOOL]
+    for first, resolvers in yaml.SafeLoader.yaml_implicit_resolvers.items()
+}
+_Yaml12Loader.add_implicit_resolver(_BOOL, re.compile(r"^(?:true|True|TRUE|false|False|FALSE)$"), list("tTfF"))
+
+
+def read_yaml(text: str):
+    """``text`` as YAML, with YAML 1.2's booleans (``_Yaml12Loader``): every settings file, sweep
+    file and ``--set`` value is read so."""
+    return yaml.load(text, Loader=_Yaml12Loader)  # a SafeLoader subclass
 
 
 def config_path(name: str) -> Path:
@@ -82,7 +104,7 @@ def command_line_overrides(*, trials: int | None = None, episodes: int | None = 
         key, sep, value = item.partition("=")
         if not sep or not key:
             raise UsageError(f"--set takes KEY=VALUE (a dotted setting and a YAML value), got {item!r}")
-        set_dotted(over, key, yaml.safe_load(value))
+        set_dotted(over, key, read_yaml(value))
     return over
 
 
@@ -107,7 +129,7 @@ def load_experiment(name: str, overrides: dict | None = None) -> dict:
     """The resolved settings of config ``name`` (its ``base`` files first) with ``overrides`` over
     them; an ``algorithms`` override that is a list of labels selects those learners."""
     path = config_path(name)
-    data = yaml.safe_load(path.read_text()) or {}
+    data = read_yaml(path.read_text()) or {}
     if "base" in data:
         base = load_experiment(str(path.parent / data.pop("base")))
         data = deep_merge(base, data)
