@@ -113,17 +113,61 @@ def test_a_humanoid_run_on_two_worker_nodes_equals_the_local_run(cluster, tmp_pa
     assert_same_run(exp, got, local_run("humanoid", HUMANOID))
 
 
+def _parent(pid: int) -> int:
+    """The parent's pid (``/proc/<pid>/stat``, field 4, after the command's parentheses)."""
+    return int(Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[1])
+
+
+def _descends_from_this_process(pid: int) -> bool:
+    ours = os.getpid()
+    while pid > 1:
+        pid = _parent(pid)
+        if pid == ours:
+            return True
+    return False
+
+
 def shard_processes() -> list[int]:
-    """Ray worker processes running a shard now (Ray titles a worker after its task)."""
+    """This test's Ray worker processes running a shard now (Ray titles a worker after its
+    task): descendants of this process, whose test cluster started their raylet, so that a
+    shard of another Ray run on the machine (an experiment beside ``make test``) is never
+    the one killed."""
     pids = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
-                if (entry / "cmdline").read_bytes().startswith(b"ray::shard_task"):
+                if (entry / "cmdline").read_bytes().startswith(b"ray::shard_task") and _descends_from_this_process(
+                    int(entry.name)
+                ):
                     pids.append(int(entry.name))
-            except OSError:
+            except (OSError, ValueError, IndexError):
                 continue
     return pids
+
+
+def test_a_shard_of_another_ray_run_is_never_the_one_killed():
+    """A process titled as a shard that this test did not start (seen: the mid-shard kill below
+    took a worker of an Experiment 2 run beside ``make test``, which then redid its 55 minutes)."""
+    foreign = subprocess.run(["bash", "-c", "(exec -a ray::shard_task sleep 30 </dev/null >/dev/null 2>&1 &); true"],
+                             check=True)  # fmt: skip
+    assert foreign.returncode == 0
+    deadline = time.monotonic() + 5
+    titled = []
+    while not titled and time.monotonic() < deadline:  # the orphan, reparented away from this process
+        for entry in Path("/proc").iterdir():
+            if entry.name.isdigit():
+                try:
+                    if (entry / "cmdline").read_bytes().startswith(b"ray::shard_task\0" + b"30"):
+                        titled.append(int(entry.name))
+                except OSError:
+                    continue
+        time.sleep(0.05)
+    try:
+        assert titled, "the foreign process did not start"
+        assert not set(titled) & set(shard_processes())
+    finally:
+        for pid in titled:
+            os.kill(pid, signal.SIGKILL)
 
 
 def test_a_worker_killed_mid_shard_is_retried_and_the_result_is_unchanged(cluster, tmp_path):
