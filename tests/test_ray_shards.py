@@ -127,40 +127,42 @@ def _descends_from_this_process(pid: int) -> bool:
     return False
 
 
-def shard_processes() -> list[int]:
-    """This test's Ray worker processes running a shard now (Ray titles a worker after its
-    task): descendants of this process, whose test cluster started their raylet, so that a
-    shard of another Ray run on the machine (an experiment beside ``make test``) is never
-    the one killed."""
+def _processes_titled(prefix: bytes) -> list[int]:
+    """Every process whose command line starts with ``prefix`` (Ray titles a worker after its task)."""
     pids = []
     for entry in Path("/proc").iterdir():
         if entry.name.isdigit():
             try:
-                if (entry / "cmdline").read_bytes().startswith(b"ray::shard_task") and _descends_from_this_process(
-                    int(entry.name)
-                ):
+                if (entry / "cmdline").read_bytes().startswith(prefix):
                     pids.append(int(entry.name))
-            except (OSError, ValueError, IndexError):
+            except OSError:
                 continue
+    return pids
+
+
+def shard_processes() -> list[int]:
+    """This test's Ray worker processes running a shard now: descendants of this process, whose
+    test cluster started their raylet, so that a shard of another Ray run on the machine (an
+    experiment beside ``make test``) is never the one killed."""
+    pids = []
+    for pid in _processes_titled(b"ray::shard_task"):
+        try:
+            if _descends_from_this_process(pid):
+                pids.append(pid)
+        except (OSError, ValueError, IndexError):  # (it ended while its ancestry was read)
+            continue
     return pids
 
 
 def test_a_shard_of_another_ray_run_is_never_the_one_killed():
     """A process titled as a shard that this test did not start (seen: the mid-shard kill below
     took a worker of an Experiment 2 run beside ``make test``, which then redid its 55 minutes)."""
-    foreign = subprocess.run(["bash", "-c", "(exec -a ray::shard_task sleep 30 </dev/null >/dev/null 2>&1 &); true"],
-                             check=True)  # fmt: skip
-    assert foreign.returncode == 0
+    subprocess.run(["bash", "-c", "(exec -a ray::shard_task sleep 30 </dev/null >/dev/null 2>&1 &); true"],
+                   check=True)  # fmt: skip
     deadline = time.monotonic() + 5
-    titled = []
+    titled: list[int] = []
     while not titled and time.monotonic() < deadline:  # the orphan, reparented away from this process
-        for entry in Path("/proc").iterdir():
-            if entry.name.isdigit():
-                try:
-                    if (entry / "cmdline").read_bytes().startswith(b"ray::shard_task\0" + b"30"):
-                        titled.append(int(entry.name))
-                except OSError:
-                    continue
+        titled = _processes_titled(b"ray::shard_task\0" + b"30")
         time.sleep(0.05)
     try:
         assert titled, "the foreign process did not start"
