@@ -385,25 +385,26 @@ def test_agent_rejects_bad_settings(graph, caller):
     assert r.status.code == Status.INVALID_ARGUMENT and "missing" in r.status.message
 
 
-def test_spin_treats_the_shutdown_race_as_shutdown_and_real_errors_as_errors(monkeypatch):
+def test_spin_treats_the_shutdown_race_as_shutdown_and_real_errors_as_errors():
     """A signal that shuts the context down while rclpy builds a wait set surfaces as RCLError;
     spin_until_shutdown returns quietly then, and re-raises the same error on a live context."""
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
     from l3_common import lifecycle
 
-    def spin_raising(node):
-        raise _rclpy.RCLError("failed to initialize wait set: the given context is not valid")
+    class RacingExecutor:
+        def spin(self):
+            raise _rclpy.RCLError("failed to initialize wait set: the given context is not valid")
 
-    monkeypatch.setattr(lifecycle.rclpy, "spin", spin_raising)
     context = rclpy.Context()
     rclpy.init(context=context)
     node = rclpy.create_node("spin_race", context=context)
     try:
         with pytest.raises(_rclpy.RCLError):
-            lifecycle.spin_until_shutdown(node)  # the context is up: a real error
+            lifecycle.spin_until_shutdown(node, RacingExecutor())  # the context is up: a real error
         context.try_shutdown()
-        lifecycle.spin_until_shutdown(node)  # the context is down: a shutdown
+        lifecycle.spin_until_shutdown(node, RacingExecutor())  # the context is down: a shutdown
     finally:
         node.destroy_node()
         context.try_shutdown()
+

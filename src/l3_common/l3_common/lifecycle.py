@@ -20,9 +20,9 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
 
-def spin_until_shutdown(node, executor=None) -> None:
-    """``rclpy.spin(node)`` (or ``executor.spin()``, ``node`` in it) until Ctrl-C, SIGINT/SIGTERM
-    or a shutdown from elsewhere.
+def spin_until_shutdown(node, executor) -> None:
+    """``executor.spin()``, ``node`` in it, until Ctrl-C, SIGINT/SIGTERM or a shutdown from
+    elsewhere.
 
     rclpy's signal handler shuts the context down at any moment; when that lands while the
     executor builds its next wait set, rclpy 7.1 raises ``RCLError`` ("the given context is not
@@ -30,10 +30,7 @@ def spin_until_shutdown(node, executor=None) -> None:
     shutdown too; with the context still up it is a real error and propagates.
     """
     try:
-        if executor is None:
-            rclpy.spin(node)
-        else:
-            executor.spin()
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except _rclpy.RCLError:
@@ -90,18 +87,20 @@ def spin_node(node_class, args=None, *, threads: int = 1) -> None:
     """Construct ``node_class()``, spin it until Ctrl-C/shutdown, then destroy and shut down.
 
     ``threads`` > 1 spins a ``MultiThreadedExecutor`` with that many threads, for a node whose
-    long callbacks (an action's goal) must not stop its other callbacks.
+    long callbacks (an action's goal) must not stop its other callbacks. The executor is built
+    before the node: a node announces it is ready in its constructor, and a signal that lands
+    while rclpy builds an executor (``rclpy.spin`` builds its global one at the first spin)
+    leaves a half-made object whose ``__del__`` prints a traceback.
     """
+    from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
+
     die_with_parent()
     rclpy.init(args=args)
     node = executor = None
     try:
+        executor = MultiThreadedExecutor(num_threads=threads) if threads > 1 else SingleThreadedExecutor()
         node = node_class()
-        if threads > 1:
-            from rclpy.executors import MultiThreadedExecutor
-
-            executor = MultiThreadedExecutor(num_threads=threads)
-            executor.add_node(node)
+        executor.add_node(node)
         spin_until_shutdown(node, executor)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass  # (a signal during construction)
