@@ -408,3 +408,22 @@ def test_spin_treats_the_shutdown_race_as_shutdown_and_real_errors_as_errors():
         node.destroy_node()
         context.try_shutdown()
 
+
+def test_a_casebase_node_offers_its_services_with_its_retrieval_compiled():
+    """Its first query must be answered as fast as the next: a learner's query times out in
+    seconds (retrieval_timeout_s), numba's compile of the index takes longer (seen: a restarted
+    case base answered no query for the rest of its job)."""
+    import subprocess
+    import sys
+
+    probe = (
+        "import rclpy\n"
+        "rclpy.init()\n"
+        "from l3_casebase.core import index, retrieval\n"
+        "from l3_casebase.node import CaseBaseNode\n"
+        "node = CaseBaseNode()\n"
+        "kernels = (index._build, index._grid_lists, index.query_many, retrieval._read_cases)\n"
+        "print(sum(len(k.signatures) > 0 for k in kernels))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300, check=True)
+    assert out.stdout.split()[-1] == "4", out.stdout + out.stderr  # every kernel compiled

@@ -22,6 +22,9 @@ Services (relative to the node's namespace):
 
 Topics: none.
 
+The retrieval's numba kernels are compiled (or loaded from numba's cache) before the services
+are offered: a query is answered in milliseconds from the first.
+
 Parameters (default_case_base, similarity and threshold take effect at the next request):
     database (string, "", read-only): SQLite file holding the case bases; "" keeps them in
         memory.
@@ -45,6 +48,7 @@ from rclpy.node import Node
 
 from l3_casebase.conversions import case_messages, cases_from_messages, info_message
 from l3_casebase.core import SIMILARITIES, CaseBase, CaseStore, build_case_base, export_file, import_file, retrieve
+from l3_casebase.core.retrieval import compile_retrieval
 from l3_common.arrays import rows
 from l3_common.case_usage import usage_fields, usage_message
 from l3_common.lifecycle import spin_node
@@ -79,6 +83,7 @@ class CaseBaseNode(Node):
         database = self.get_parameter("database").value or ":memory:"
         self.store = CaseStore(database)
         self._cache: dict[str, CaseBase] = {}
+        compile_retrieval()  # (before the services: a query is answered in ms from the first)
         for srv, name, callback in (
             (BuildCaseBase, "build", self._on_build),
             (InsertCases, "insert", self._on_insert),

@@ -106,3 +106,15 @@ def retrieve(
     _read_cases(case, cost, metric == METRICS["gaussian"], case_base.actions, case_base.expected_returns, found,
                 action, expected_return, score)  # fmt: skip
     return Retrieval(found, case, action, expected_return, score, proj)
+
+
+def compile_retrieval() -> None:
+    """Compile every kernel a retrieval runs (the index's build, grid and search, and
+    ``_read_cases``), or load them from numba's cache, by retrieving from a two-case base with
+    each similarity. A case-base node calls it before it offers its services: its first query
+    is then answered as fast as the next, not after the compile (about 12 s here without the
+    cache, 0.5 s from it), which outlasts a learner's query timeout."""
+    problems = np.array([[0.0, 0.0], [1.0, 1.0]])
+    cb = CaseBase("warm-up", "", ("a", "b"), ("l", "r"), problems, np.array([0, 1]), np.zeros(2))
+    for similarity in SIMILARITIES:
+        retrieve(cb, problems, similarity=similarity, threshold=0.5 if similarity == "gaussian" else 1.0)
