@@ -148,3 +148,32 @@ def test_a_job_whose_simulator_dies_stops_and_says_why(ros_context, tmp_path):
     finally:
         client.destroy()
         graph.stop()
+
+
+def test_a_read_sent_while_its_killed_server_is_still_in_the_graph_is_answered_by_the_new_one(ros_context, tmp_path):
+    """For its DDS lease a SIGKILLed server stays in the graph: a request sent before its
+    replacement has matched reaches no live server and is lost. A read (``resend_s``) is sent
+    again and answered by the new node; without it the call waits out its whole timeout."""
+    from l3_bringup.experiments.graph import _executable
+    from l3_common.caller import ServiceCaller
+    from l3_msgs.srv import DescribeCaseBase
+
+    args = [_executable("l3_casebase", "casebase_node"), "--ros-args", "-r", "__ns:=/rs/casebase",
+            "-p", f"database:={tmp_path / 'cb.sqlite'}"]  # fmt: skip
+    caller = ServiceCaller("resend", context=ros_context, timeout_s=60)
+    with open(tmp_path / "casebase.log", "w") as log:
+        node = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    try:
+        caller.call(DescribeCaseBase, "/rs/casebase/describe", DescribeCaseBase.Request())
+        node.kill()
+        node.wait()
+        with open(tmp_path / "casebase-again.log", "w") as log:
+            node = subprocess.Popen(args, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+        started = time.monotonic()
+        answer = caller.call(DescribeCaseBase, "/rs/casebase/describe", DescribeCaseBase.Request(), timeout_s=45,
+                             resend_s=0.5)  # fmt: skip
+        assert answer.status.code == Status.OK and time.monotonic() - started < 45
+    finally:
+        caller.destroy()
+        node.kill()
+        node.wait()

@@ -18,21 +18,45 @@ from l3_msgs.msg import Status
 
 
 class PendingCall:
-    """A request on its way: ``result()`` spins the caller's executor until the response is in."""
+    """A request on its way: ``result()`` spins the caller's executor until the response is in.
 
-    def __init__(self, executor: SingleThreadedExecutor, client, future, timeout_s: float, check: bool):
-        self._executor, self._client, self._future = executor, client, future
-        self._deadline = time.monotonic() + timeout_s
+    With ``resend_s``, a request still unanswered after ``resend_s`` is sent again, then after
+    twice that, four times, ... until the timeout, and the first answer to any copy is the
+    response (see ``ServiceCaller.send``).
+    """
+
+    def __init__(self, executor: SingleThreadedExecutor, client, request, timeout_s: float, check: bool,
+                 resend_s: float | None = None):  # fmt: skip
+        self._executor, self._client, self._request = executor, client, request
+        self._futures = [client.call_async(request)]
+        now = time.monotonic()
+        self._deadline = now + timeout_s
+        self._resend_s = resend_s
+        self._next_send = now + resend_s if resend_s else float("inf")
         self._timeout_s, self._check = timeout_s, check
+
+    def _answered(self):
+        return next((f for f in self._futures if f.done()), None)
+
+    def _forget(self, keep=None) -> None:
+        for future in self._futures:
+            if future is not keep:
+                self._client.remove_pending_request(future)
 
     def result(self):
         """The response; raise PeerUnavailable (no answer in time) or RemoteError (non-OK status)."""
-        client, future = self._client, self._future
-        while not future.done():
-            if time.monotonic() > self._deadline:
-                client.remove_pending_request(future)
-                raise PeerUnavailable(f"service {client.srv_name} did not answer within {self._timeout_s:.0f} s")
-            self._executor.spin_once(timeout_sec=0.1)
+        client = self._client
+        while (future := self._answered()) is None:
+            now = time.monotonic()
+            if now > self._deadline:
+                self._forget()
+                raise PeerUnavailable(f"service {client.srv_name} did not answer within {self._timeout_s:g} s")
+            if now >= self._next_send:
+                self._futures.append(client.call_async(self._request))
+                self._resend_s *= 2
+                self._next_send = now + self._resend_s
+            self._executor.spin_once(timeout_sec=min(0.1, max(0.0, self._next_send - now)))
+        self._forget(keep=future)
         response = future.result()
         if response is None:
             raise PeerUnavailable(f"service {client.srv_name} returned no response")
@@ -111,25 +135,34 @@ class ServiceCaller:
         client = self.client(srv_type, name)
         self._wait_until_ready(client.service_is_ready, f"service {client.srv_name}", timeout_s)
 
-    def send(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True) -> PendingCall:
-        """Send a request now; ``.result()`` of the returned call waits for the response."""
+    def send(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True,
+             resend_s: float | None = None) -> PendingCall:  # fmt: skip
+        """Send a request now; ``.result()`` of the returned call waits for the response.
+
+        ``resend_s``: for a request that may be answered more than once with no harm (a read),
+        send it again when unanswered after ``resend_s``, ``2 resend_s``, ... A request that
+        reaches no live server is lost, and the call would wait out its timeout: the first of a
+        new client before the server has matched it, or one sent while a killed server (its
+        replacement not matched yet) stays in the graph for its DDS lease.
+        """
         client = self.client(srv_type, name)
         if name not in self._ready:  # (a graph query: only until the service was seen once)
             self.wait_for(srv_type, name, timeout_s)
             self._ready.add(name)
         timeout = self.timeout_s if timeout_s is None else timeout_s
-        return PendingCall(self.executor, client, client.call_async(request), timeout, check)
+        return PendingCall(self.executor, client, request, timeout, check, resend_s)
 
-    def call(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True):
+    def call(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True,
+             resend_s: float | None = None):  # fmt: skip
         """Call and return the response; raise PeerUnavailable / RemoteError on failure."""
-        return self.send(srv_type, name, request, timeout_s=timeout_s, check=check).result()
+        return self.send(srv_type, name, request, timeout_s=timeout_s, check=check, resend_s=resend_s).result()
 
     def spin_until(self, future, timeout_s: float, what: str):
         """Spin until ``future`` is done and return its result; PeerUnavailable after ``timeout_s``."""
         deadline = time.monotonic() + timeout_s
         while not future.done():
             if time.monotonic() > deadline:
-                raise PeerUnavailable(f"{what} got no answer within {timeout_s:.0f} s")
+                raise PeerUnavailable(f"{what} got no answer within {timeout_s:g} s")
             self.executor.spin_once(timeout_sec=0.1)
         return future.result()
 
