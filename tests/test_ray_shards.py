@@ -113,20 +113,6 @@ def test_a_humanoid_run_on_two_worker_nodes_equals_the_local_run(cluster, tmp_pa
     assert_same_run(exp, got, local_run("humanoid", HUMANOID))
 
 
-def _parent(pid: int) -> int:
-    """The parent's pid (``/proc/<pid>/stat``, field 4, after the command's parentheses)."""
-    return int(Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[1])
-
-
-def _descends_from_this_process(pid: int) -> bool:
-    ours = os.getpid()
-    while pid > 1:
-        pid = _parent(pid)
-        if pid == ours:
-            return True
-    return False
-
-
 def _processes_titled(prefix: bytes) -> list[int]:
     """Every process whose command line starts with ``prefix`` (Ray titles a worker after its task)."""
     pids = []
@@ -140,36 +126,45 @@ def _processes_titled(prefix: bytes) -> list[int]:
     return pids
 
 
-def shard_processes() -> list[int]:
-    """This test's Ray worker processes running a shard now: descendants of this process, whose
-    test cluster started their raylet, so that a shard of another Ray run on the machine (an
+def _raylet_of(pid: int) -> int | None:
+    """The raylet a Ray worker serves: ``RAY_RAYLET_PID`` in its environment (Ray sets it)."""
+    for item in Path(f"/proc/{pid}/environ").read_bytes().split(b"\0"):
+        if item.startswith(b"RAY_RAYLET_PID="):
+            return int(item.partition(b"=")[2])
+    return None
+
+
+def shard_processes(cluster: Cluster) -> list[int]:
+    """The Ray worker processes of ``cluster`` running a shard now: titled ``ray::shard_task``
+    and serving one of its raylets, so that a shard of another Ray run on the machine (an
     experiment beside ``make test``) is never the one killed."""
+    raylets = {info.process.pid for node in cluster.list_all_nodes() for info in node.all_processes["raylet"]}
     pids = []
     for pid in _processes_titled(b"ray::shard_task"):
         try:
-            if _descends_from_this_process(pid):
+            if _raylet_of(pid) in raylets:
                 pids.append(pid)
-        except (OSError, ValueError, IndexError):  # (it ended while its ancestry was read)
+        except (OSError, ValueError):  # (it ended while its environment was read)
             continue
     return pids
 
 
-def test_a_shard_of_another_ray_run_is_never_the_one_killed():
-    """A process titled as a shard that this test did not start (seen: the mid-shard kill below
+def test_a_shard_of_another_ray_run_is_never_the_one_killed(cluster):
+    """A process titled as a shard that this cluster did not start (seen: the mid-shard kill below
     took a worker of an Experiment 2 run beside ``make test``, which then redid its 55 minutes)."""
-    subprocess.run(["bash", "-c", "(exec -a ray::shard_task sleep 30 </dev/null >/dev/null 2>&1 &); true"],
-                   check=True)  # fmt: skip
-    deadline = time.monotonic() + 5
-    titled: list[int] = []
-    while not titled and time.monotonic() < deadline:  # the orphan, reparented away from this process
-        titled = _processes_titled(b"ray::shard_task\0" + b"30")
-        time.sleep(0.05)
+    raylet = cluster.list_all_nodes()[1].all_processes["raylet"][0].process.pid
+    foreign = subprocess.Popen(["bash", "-c", "exec -a ray::shard_task sleep 30"], env={"RAY_RAYLET_PID": "1"})
+    ours = subprocess.Popen(["bash", "-c", "exec -a ray::shard_task sleep 30"], env={"RAY_RAYLET_PID": str(raylet)})
     try:
-        assert titled, "the foreign process did not start"
-        assert not set(titled) & set(shard_processes())
+        deadline = time.monotonic() + 5
+        while len(_processes_titled(b"ray::shard_task\0" + b"30")) < 2 and time.monotonic() < deadline:
+            time.sleep(0.05)
+        seen = shard_processes(cluster)
+        assert ours.pid in seen and foreign.pid not in seen, (ours.pid, foreign.pid, seen)
     finally:
-        for pid in titled:
-            os.kill(pid, signal.SIGKILL)
+        for proc in (foreign, ours):
+            proc.kill()
+            proc.wait()
 
 
 def test_a_worker_killed_mid_shard_is_retried_and_the_result_is_unchanged(cluster, tmp_path):
@@ -178,14 +173,19 @@ def test_a_worker_killed_mid_shard_is_retried_and_the_result_is_unchanged(cluste
     killed: list[int] = []
     stop = threading.Event()
 
+    seen: set[int] = set()
+
     def kill_one() -> None:
+        running_since: dict[int, float] = {}  # shard process -> since when it runs its shard
         deadline = time.monotonic() + 120
         while not stop.is_set() and time.monotonic() < deadline:
-            if (tmp_path / "shards" / "source").exists() and (pids := shard_processes()):
-                time.sleep(0.5)  # mid-shard
-                if pids[0] in shard_processes():
-                    os.kill(pids[0], signal.SIGKILL)
-                    killed.append(pids[0])
+            if (tmp_path / "shards" / "source").exists():
+                now, running = time.monotonic(), shard_processes(cluster)
+                running_since = {pid: running_since.get(pid, now) for pid in running}
+                seen.update(running)
+                if mid := [pid for pid, since in running_since.items() if now - since >= 0.3]:  # mid-shard
+                    os.kill(mid[0], signal.SIGKILL)
+                    killed.append(mid[0])
                     return
             time.sleep(0.05)
 
@@ -196,7 +196,7 @@ def test_a_worker_killed_mid_shard_is_retried_and_the_result_is_unchanged(cluste
     finally:
         stop.set()
         killer.join()
-    assert killed, "no shard was running to be killed"
+    assert killed, f"no shard was running to be killed; shard processes seen: {seen}"
     assert_same_run(exp, got, local_run("mountain_car", overrides))
 
 
