@@ -103,6 +103,25 @@ def test_a_mountain_car_run_on_two_worker_nodes_equals_the_local_run(cluster, tm
     assert got.execution["shards_per_job"] == shards and got.execution["nodes"] >= 2
 
 
+def test_workers_that_share_the_drivers_numba_cache_get_its_kernels_compiled_first(cluster, tmp_path, monkeypatch):
+    """The test cluster's workers run on this machine with this process's NUMBA_CACHE_DIR: the
+    driver compiles (``compile_here``) before the first shard, and the run equals the local run;
+    a driver whose cache no worker shares (another folder) runs the shards without compiling."""
+    exp = experiment("mountain_car", MOUNTAIN_CAR)
+    calls: list[int] = []
+
+    def compile_here() -> None:
+        calls.append(len(list(tmp_path.rglob("*+*.npz"))))  # shards finished when it is called
+
+    got = run_on_ray(exp, RayCluster(cluster.address), tmp_path / "a", progress=False, compile_here=compile_here)
+    assert calls == [0] and "compile_kernels_s" in got.timings
+    assert_same_run(exp, got, local_run("mountain_car", MOUNTAIN_CAR))
+
+    monkeypatch.setenv("NUMBA_CACHE_DIR", str(tmp_path / "elsewhere"))  # (the driver's only: workers keep theirs)
+    got = run_on_ray(exp, RayCluster(cluster.address), tmp_path / "b", progress=False, compile_here=compile_here)
+    assert calls == [0] and "compile_kernels_s" not in got.timings
+
+
 @pytest.mark.parametrize("shards", [1, 2, 3])
 def test_a_humanoid_run_on_two_worker_nodes_equals_the_local_run(cluster, tmp_path, shards):
     """A humanoid shard is one PyBullet world of its robots, standing where they stand in the

@@ -27,9 +27,12 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import queue
 import threading
 import time
+import uuid
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -82,33 +85,38 @@ def connect(cluster: RayCluster):
     return ray
 
 
-def worker_source() -> tuple[str, bool | None]:
-    """The commit and dirty state of the l3 checkout this process imports (a Ray task's answer)."""
+def worker_source(cache_token: str = "") -> tuple[str, bool | None, bool]:
+    """The commit and dirty state of the l3 checkout this process imports, and whether the file
+    ``cache_token`` (which the driver put in its numba cache) is in this process's
+    ``NUMBA_CACHE_DIR``: then this worker loads what the driver compiles (a Ray task's answer)."""
     from l3_bringup.provenance import git_commit, git_dirty
 
-    return git_commit(), git_dirty()
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    shares = bool(cache_token and cache and (Path(cache) / cache_token).is_file())
+    return git_commit(), git_dirty(), shares
 
 
-def check_worker_commits(ray, timeout_s: float = 120.0) -> None:
+def check_worker_commits(ray, timeout_s: float = 120.0, cache_token: str = "") -> bool:
     """Every alive node with CPUs runs the driver's code: a zero-CPU task pinned to each node
     answers ``worker_source`` there; a node at another commit, or whose tracked files differ
     where the driver's do not (or the other way), raises ``ClusterRunError`` in one line before
     any shard is submitted. A side outside a git checkout (commit ``unknown``) cannot be
-    compared and is let through; two checkouts that both have local changes are taken as equal."""
+    compared and is let through; two checkouts that both have local changes are taken as equal.
+    True when some node's workers share the driver's numba cache (``cache_token`` found)."""
     from ray.util.scheduling_strategies import NodeAffinitySchedulingStrategy
 
     driver = source_at_start()
     task = ray.remote(num_cpus=0, max_retries=0)(worker_source)
     nodes = [n for n in ray.nodes() if n.get("Alive") and n.get("Resources", {}).get("CPU", 0) > 0]
-    refs = [task.options(scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False)).remote()
-            for n in nodes]  # fmt: skip
+    refs = [task.options(scheduling_strategy=NodeAffinitySchedulingStrategy(n["NodeID"], soft=False))
+            .remote(cache_token) for n in nodes]  # fmt: skip
     try:
         answers = ray.get(refs, timeout=timeout_s)
     except ray.exceptions.RayError as exc:
         lines = str(exc).strip().splitlines()
         raise ClusterRunError(f"asking the workers for their commit failed: {type(exc).__name__}: "
                               f"{lines[-1] if lines else exc}") from exc  # fmt: skip
-    for node, (commit, dirty) in zip(nodes, answers, strict=True):
+    for node, (commit, dirty, _) in zip(nodes, answers, strict=True):
         if "unknown" in (commit, driver[0]) or (commit, dirty) == driver:
             continue
         where = node.get("NodeManagerAddress", node["NodeID"][:12])
@@ -116,6 +124,23 @@ def check_worker_commits(ray, timeout_s: float = 120.0) -> None:
         ours = driver[0][:12] + (" with local changes" if driver[1] else "")
         raise ClusterRunError(f"the worker node at {where} runs commit {theirs}, this driver {ours}: check out "
                               f"one commit on every node (and rebuild) before running")  # fmt: skip
+    return any(shares for _, _, shares in answers)
+
+
+def _workers_share_the_cache(ray) -> bool:
+    """``check_worker_commits`` with a token file put in this process's numba cache for it
+    (and removed after); False without a ``NUMBA_CACHE_DIR``."""
+    cache = os.environ.get("NUMBA_CACHE_DIR")
+    if not cache:
+        check_worker_commits(ray)
+        return False
+    token = Path(cache) / f"l3-driver-{uuid.uuid4().hex}"
+    token.parent.mkdir(parents=True, exist_ok=True)
+    token.touch()
+    try:
+        return check_worker_commits(ray, cache_token=token.name)
+    finally:
+        token.unlink(missing_ok=True)
 
 
 def _ticks(total: int) -> list[int]:
@@ -314,10 +339,15 @@ def resumed_plan(root: Path, cluster: RayCluster) -> dict | None:
     return plan
 
 
-def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True, resume: bool = False) -> RunOutputs:
+def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True, resume: bool = False,
+               compile_here: Callable[[], None] | None = None) -> RunOutputs:  # fmt: skip
     """The experiment's stages with every job's trials as shards on ``cluster`` (module
     docstring); finished shards under ``run_dir/shards``. ``resume``: reuse those (else the
-    folder must hold none)."""
+    folder must hold none). ``compile_here`` (``stages.compile_kernels``) runs in this process
+    before the first shard when some node's workers share this process's numba cache (a local
+    cluster): they then load the kernels it compiled, where each would compile them again
+    (measured: ``l3 run --config demo --trials 4 --ray local`` on a cold cache 319 s, in process
+    147 s)."""
     from l3_bringup.experiments.inprocess import job_case_bases, source_output
     from l3_sim.core import make_domain
 
@@ -327,13 +357,20 @@ def run_on_ray(exp, cluster: RayCluster, run_dir: Path, *, progress: bool = True
                               "another folder")  # fmt: skip
     planned = resumed_plan(store.root, cluster) if resume else None
     ray = connect(cluster)
-    check_worker_commits(ray)
+    compile_s = None
+    if _workers_share_the_cache(ray) and compile_here is not None:
+        if progress:
+            print("l3: compiling the kernels in this process first; the workers on this machine load them from "
+                  f"its numba cache ({os.environ['NUMBA_CACHE_DIR']})", flush=True)  # fmt: skip
+        t0 = time.perf_counter()
+        compile_here()
+        compile_s = time.perf_counter() - t0
     driver = _Driver(ray, cluster, store, progress, per_job=None if planned is None else planned["shards_per_job"])
     if planned is None:
         write_plan(store.root, driver.per_job)
     s = exp.settings
     try:
-        timings: dict[str, float] = {}
+        timings: dict[str, float] = {} if compile_s is None else {"compile_kernels_s": compile_s}
         t0 = time.perf_counter()
         source_job = exp.source_job(exp.constructions())
         mapping_ref = driver._mapping.remote(s["mapping"], s["source"]["domain"], s["target"]["domain"],

@@ -8,6 +8,7 @@ processes); ``run_graph`` drives the ROS 2 nodes (``graph``), with learners that
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -18,7 +19,7 @@ import numpy as np
 from l3_agent.core.runner import LearningCurves
 from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.outputs import RunOutputs, assemble_outputs, learned_state_mapping, value_baselines
-from l3_bringup.experiments.settings import Experiment
+from l3_bringup.experiments.settings import Experiment, deep_merge
 
 
 @dataclass(frozen=True)
@@ -50,12 +51,29 @@ def run_experiment(exp: Experiment, run_dir, *, workers: int | None = None, prog
         raise UsageError("--live serves a run in this process; a run on Ray shows its progress bars")
     from l3_bringup.experiments.cluster import run_on_ray
 
-    return run_on_ray(exp, ray, run_dir, progress=progress, resume=resume), "ray"
+    compile_here = functools.partial(compile_kernels, exp)
+    return run_on_ray(exp, ray, run_dir, progress=progress, resume=resume, compile_here=compile_here), "ray"
 
 
 def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool = True, watch=None) -> RunOutputs:
     """The stages in this process (``inprocess``); ``watch`` (``inprocess.Watch``) sees every
     job's episodes and, on the lockstep runner, its scene as they run."""
+    return assemble_outputs(*_learn_inprocess(exp, workers, progress, watch))
+
+
+def compile_kernels(exp: Experiment) -> None:
+    """Learn ``exp``'s stages at their smallest in this process (one trial, one episode per
+    job, the mapping at one batch of ``parallel`` draws), the results dropped: numba compiles
+    every kernel the full run's shards call, with the same types, into this machine's cache
+    (``NUMBA_CACHE_DIR``), where Ray workers on this machine load them instead of each compiling
+    them again (``cluster.run_on_ray``'s ``compile_here``)."""
+    smallest = {"trials": 1, "source": {"episodes": 1}, "target": {"episodes": 1},
+                "mapping": {"iterations": int(exp.settings["mapping"].get("parallel") or 1)}}  # fmt: skip
+    _learn_inprocess(Experiment(deep_merge(exp.settings, smallest)), 1, False, None)
+
+
+def _learn_inprocess(exp: Experiment, workers: int | None, progress: bool, watch) -> tuple:
+    """The stages' results in this process, as ``assemble_outputs`` takes them."""
     from l3_bringup.experiments import inprocess
 
     s = exp.settings
@@ -84,7 +102,7 @@ def run_inprocess(exp: Experiment, *, workers: int | None = None, progress: bool
         watch=watch,
     )  # fmt: skip
     timings["target_learning_s"] = time.perf_counter() - t0
-    return assemble_outputs(exp, source, mapping, jobs, curves, timings, record, learned)
+    return exp, source, mapping, jobs, curves, timings, record, learned
 
 
 def run_graph(exp: Experiment, client, *, workers: int | None = None, progress: bool = True,
