@@ -25,6 +25,7 @@ refused in one line before any shard runs.
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import os
@@ -151,7 +152,10 @@ def _ticks(total: int) -> list[int]:
 def shard_task(job: LearningJob, shard: Shard, case_base, mapping):
     """A Ray generator task: ``("episodes", done, last mean return)`` at each of ``_ticks``, then
     ``("result", ShardResult)``. The shard runs on a thread of this worker; its exception, if
-    any, is raised here (the task fails, with the shard's traceback)."""
+    any, is raised here (the task fails, with the shard's traceback). The arguments are copied
+    first: arrays from Ray's object store are read-only, a type numba compiles every kernel for
+    again, where the driver's ``compile_kernels`` compiled them for writable arrays."""
+    job, case_base, mapping = copy.deepcopy((job, case_base, mapping))
     events: queue.Queue = queue.Queue()
     outcome: dict = {}
 
