@@ -193,3 +193,13 @@ def test_the_store_round_trips_a_shard_and_keys_it_by_the_job(tmp_path, mountain
     assert store.load("target", other, Shard(1, 2)) is None  # another job's shard is not this one's
     path.write_bytes(b"not an npz")
     assert store.load("target", job, Shard(1, 2)) is None  # a damaged file: run the shard again
+
+
+def test_compile_kernels_learns_any_experiment_at_its_smallest():
+    """One trial, one episode per job: a case base taken from a later source trial, or one per
+    trial, is taken from the one trial there is (the full run's kernels, the same types)."""
+    from l3_bringup.experiments.settings import Experiment, load_experiment
+    from l3_bringup.experiments.stages import compile_kernels
+
+    for case_trial in (2, "per_trial"):
+        compile_kernels(Experiment(load_experiment("demo", {"trials": 3, "source": {"case_trial": case_trial}})))

@@ -67,8 +67,14 @@ def compile_kernels(exp: Experiment) -> None:
     every kernel the full run's shards call, with the same types, into this machine's cache
     (``NUMBA_CACHE_DIR``), where Ray workers on this machine load them instead of each compiling
     them again (``cluster.run_on_ray``'s ``compile_here``)."""
-    smallest = {"trials": 1, "source": {"episodes": 1}, "target": {"episodes": 1},
-                "mapping": {"iterations": int(exp.settings["mapping"].get("parallel") or 1)}}  # fmt: skip
+    s = exp.settings
+    case_trial = s["source"].get("case_trial", -1)  # (a trial index must lie in the one trial)
+    smallest = {
+        "trials": 1,
+        "source": {"episodes": 1, "case_trial": case_trial if isinstance(case_trial, str) else -1},
+        "target": {"episodes": 1},
+        "mapping": {"iterations": int(s["mapping"].get("parallel") or 1)},
+    }
     _learn_inprocess(Experiment(deep_merge(exp.settings, smallest)), 1, False, None)
 
 
