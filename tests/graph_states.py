@@ -19,7 +19,7 @@ one in-range action per trial), so most ``step`` and ``map`` requests get past t
 preconditions and reach the code behind them; the tally counts how many did.
 
     python tests/graph_states.py --requests 10000    # the long run: that many requests per service
-                                                     # (the faults in every 25th sequence: --fault-every)
+                                                     # (the faults in one sequence in 25, drawn: --fault-every)
 
 ``tests/test_graph_states.py`` runs a short seed-fixed slice in the suite.
 """
@@ -34,7 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from hypothesis import strategies as st
-from hypothesis.stateful import RuleBasedStateMachine, invariant, precondition, rule
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
 from l3_casebase.core import required_samples
 from l3_msgs.msg import Case, Status
@@ -76,7 +76,7 @@ class GraphRig:
     def __init__(self, graph, client, ns: str, fault_every: int = 1):
         self.graph, self.client, self.ns = graph, client, ns
         self.model = GraphModel()
-        self.fault_every, self.sequences = fault_every, 0  # faults (kills, cancels) in every n-th sequence
+        self.fault_every = fault_every  # faults (kills, cancels) in one sequence in n (drawn)
 
     def call(self, srv, sub: str, request):
         """The answer of ``/<ns>/<sub>`` to ``request`` (a documented code, counted)."""
@@ -184,8 +184,10 @@ def machine(rig: GraphRig):
     class GraphMachine(RuleBasedStateMachine):
         def __init__(self):
             super().__init__()
-            rig.sequences += 1
-            quiet = rig.sequences % rig.fault_every != 0  # a sequence without faults: none of the four below
+            self._set_quiet(False)  # (a faults-sometimes machine draws it first in every sequence)
+
+        def _set_quiet(self, quiet: bool) -> None:
+            """``quiet``: a sequence without faults, none of the four below."""
             self.killed = quiet  # one kill per generated sequence at most (a restart takes seconds)
             self.cancelled = quiet  # and one cancelled job
             self.sim_killed = quiet  # and one simulator killed under a job
@@ -397,7 +399,18 @@ def machine(rig: GraphRig):
             dead = [p.args[0] for p in rig.graph.processes if p.poll() is not None]
             assert not dead, f"dead: {dead}"
 
-    return GraphMachine
+    if rig.fault_every == 1:
+        return GraphMachine
+
+    class FaultsSometimes(GraphMachine):
+        @initialize(draw=st.integers(0, rig.fault_every - 1))
+        def faults(self, draw):
+            """Faults in this sequence when the draw is 0: one in ``fault_every`` sequences. Drawn,
+            not counted across sequences: the rules a sequence may run depend on its data alone,
+            so that hypothesis can replay it (a count gave FlakyStrategyDefinition)."""
+            self._set_quiet(draw != 0)
+
+    return FaultsSometimes
 
 
 def _jobs():
@@ -427,7 +440,7 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
     """Launch a graph under ``/ns`` (its data in ``tmp``), learn a mapping, bring the source
     simulator to the model's start (the 2D car, one trial, no lease), run ``examples`` generated
     rule sequences of up to ``steps`` rules each (``derandomize``: the same ones on every run;
-    the kills and the cancel in every ``fault_every``-th sequence, each taking seconds); the
+    the kills and the cancel in one sequence in ``fault_every``, drawn, each taking seconds); the
     model at the end."""
     from pathlib import Path
 
@@ -469,7 +482,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description="the stateful test of the node graph, long")
     parser.add_argument("--requests", type=int, default=10_000, help="about this many requests per service")
     parser.add_argument("--fault-every", type=int, default=25,
-                        help="kills and cancels in every n-th sequence (each takes seconds)")  # fmt: skip
+                        help="kills and cancels in one sequence in n, drawn (each takes seconds)")  # fmt: skip
     args = parser.parse_args(argv)
     rclpy.init()
     started = time.monotonic()
