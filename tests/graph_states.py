@@ -73,10 +73,17 @@ class GraphModel:
 class GraphRig:
     """The running graph the machine talks to: its processes, a caller, the model."""
 
-    def __init__(self, graph, client, ns: str, fault_every: int = 1):
+    def __init__(self, graph, client, ns: str, fault_every: int = 1, progress=None):
         self.graph, self.client, self.ns = graph, client, ns
         self.model = GraphModel()
         self.fault_every = fault_every  # faults (kills, cancels) in one sequence in n (drawn)
+        self.progress = progress  # a tqdm bar of sequences, or None
+
+    def sequence_started(self) -> None:
+        if self.progress is not None:
+            self.progress.update(1)
+            self.progress.set_postfix(requests=sum(sum(t.values()) for t in self.model.tally.values()),
+                                      faults=sum(self.model.faults.values()), refresh=False)  # fmt: skip
 
     def call(self, srv, sub: str, request):
         """The answer of ``/<ns>/<sub>`` to ``request`` (a documented code, counted)."""
@@ -184,6 +191,7 @@ def machine(rig: GraphRig):
     class GraphMachine(RuleBasedStateMachine):
         def __init__(self):
             super().__init__()
+            rig.sequence_started()
             self._set_quiet(False)  # (a faults-sometimes machine draws it first in every sequence)
 
         def _set_quiet(self, quiet: bool) -> None:
@@ -436,16 +444,17 @@ GRAPH_PARAMETERS = {"source": {"lease_timeout_s": 3600.0}}
 
 
 def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=None,
-        fault_every: int = 1) -> GraphModel:  # fmt: skip
+        fault_every: int = 1, progress: bool = False) -> GraphModel:  # fmt: skip
     """Launch a graph under ``/ns`` (its data in ``tmp``), learn a mapping, bring the source
     simulator to the model's start (the 2D car, one trial, no lease), run ``examples`` generated
     rule sequences of up to ``steps`` rules each (``derandomize``: the same ones on every run;
     the kills and the cancel in one sequence in ``fault_every``, drawn, each taking seconds); the
-    model at the end."""
+    model at the end. ``progress``: a bar of the sequences on stderr."""
     from pathlib import Path
 
     from hypothesis import HealthCheck, settings
     from hypothesis.stateful import run_state_machine_as_test
+    from tqdm import tqdm
 
     from l3_bringup.experiments.graph import NODES, GraphClient, launch_graph
 
@@ -458,7 +467,8 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
     try:
         client.wait_for_graph(timeout_s=60)
         client.learn_mapping(MAPPING_SETTINGS, "mountain_car_2d", "mountain_car_3d", 0)
-        rig = GraphRig(graph, client, ns, fault_every)
+        bar = tqdm(total=examples, unit="sequence", desc="generated sequences") if progress else None
+        rig = GraphRig(graph, client, ns, fault_every, bar)
         rig.build_job_cases()
         rig.source_to_start()
         rig.model.tally.clear()
@@ -468,6 +478,8 @@ def run(ns: str, tmp, *, examples: int, steps: int, derandomize: bool, context=N
             derandomize=derandomize, suppress_health_check=list(HealthCheck)))  # fmt: skip
         return rig.model
     finally:
+        if progress:
+            bar.close()
         client.destroy()
         graph.stop()
 
@@ -489,7 +501,7 @@ def main(argv: list[str] | None = None) -> int:
     rules, steps = 15, 200  # a sequence of n rules sends about n / rules requests to each service
     with tempfile.TemporaryDirectory() as tmp:
         model = run("gs", tmp, examples=max(1, args.requests * rules // steps), steps=steps, derandomize=False,
-                    fault_every=max(1, args.fault_every))  # fmt: skip
+                    fault_every=max(1, args.fault_every), progress=True)  # fmt: skip
     rclpy.try_shutdown()
     print(f"{sum(sum(t.values()) for t in model.tally.values())} requests in {time.monotonic() - started:.0f} s; "
           "every answer documented, every node alive, every case base as the model says")  # fmt: skip
