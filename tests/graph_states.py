@@ -156,17 +156,9 @@ class GraphRig:
         self._answered(ReleaseDomain, "target/release", ReleaseDomain.Request(owner="nobody"))
 
     def _answered(self, srv, sub: str, request, timeout_s: float = 60.0) -> None:
-        from l3_common.service import PeerUnavailable
-
         self.client.wait_for_graph(timeout_s=timeout_s)
-        deadline = time.monotonic() + timeout_s  # (a request sent before the new server matched is lost: ask again)
-        while True:
-            try:
-                self.client.caller.call(srv, f"/{self.ns}/{sub}", request, check=False, timeout_s=2.0)
-                return
-            except PeerUnavailable:
-                if time.monotonic() > deadline:
-                    raise
+        # (a request sent before the new server matched is lost: the call sends it again)
+        self.client.caller.call(srv, f"/{self.ns}/{sub}", request, check=False, timeout_s=timeout_s, resend_s=0.5)
 
 
 def machine(rig: GraphRig):
