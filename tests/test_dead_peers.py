@@ -177,3 +177,102 @@ def test_a_read_sent_while_its_killed_server_is_still_in_the_graph_is_answered_b
         caller.destroy()
         node.kill()
         node.wait()
+
+
+class _LossyActionHandle:
+    """An action server's rcl handle whose first ``lose`` responses of one kind never leave.
+
+    Fast DDS sends a response only once the server has matched the client's response reader,
+    waiting at most its writer's ``max_blocking_time`` (100 ms); later, rmw reports a timeout
+    and rclpy goes on with a warning (the goal runs, the response is gone). The first answers
+    to a new client, under load, can be lost that way: this handle loses them on purpose.
+    """
+
+    def __init__(self, handle, kind: str, lose: int):
+        self._handle, self._kind, self.lost = handle, kind, 0
+        self._lose = lose
+
+    def __enter__(self):
+        return self._handle.__enter__()
+
+    def __exit__(self, *exc):
+        return self._handle.__exit__(*exc)
+
+    def __getattr__(self, name):
+        attr = getattr(self._handle, name)
+        if name != f"send_{self._kind}_response":
+            return attr
+
+        def send(header, response):
+            if self.lost < self._lose:
+                self.lost += 1
+                return None
+            return attr(header, response)
+
+        return send
+
+
+@pytest.mark.parametrize("kind", ["goal", "result"])
+def test_a_goal_whose_answer_was_lost_is_still_followed_to_its_result(ros_context, kind):
+    """A lost goal response: the server holds the goal (its status topic lists it) and runs it;
+    the client takes the goal from the status and waits for its result, never sending a second
+    goal. A lost result response: the client asks for the result again. Without either, the
+    call waits out its whole timeout (30 s here) with the job done."""
+    from rclpy.action import ActionServer
+    from ros_harness import NodeSpinner
+
+    from l3_common.caller import ServiceCaller
+    from l3_msgs.action import LearnMapping
+
+    runs = []
+
+    def execute(goal_handle):
+        runs.append(goal_handle.request.seed)
+        goal_handle.publish_feedback(LearnMapping.Feedback(iterations_done=1, iterations_total=1))
+        goal_handle.succeed()
+        return LearnMapping.Result(status=Status(code=Status.OK))
+
+    node = rclpy.create_node("lossy", namespace="/lossy", context=ros_context)
+    server = ActionServer(node, LearnMapping, "learn", execute)
+    server._handle = lossy = _LossyActionHandle(server._handle, kind, lose=2)
+    spinner = NodeSpinner(ros_context, [node])
+    caller = ServiceCaller("asker", context=ros_context, timeout_s=30)
+    try:
+        started = time.monotonic()
+        result = caller.send_goal(LearnMapping, "/lossy/learn", LearnMapping.Goal(seed=7)).result(timeout_s=20)
+        took = time.monotonic() - started
+    finally:
+        caller.destroy()
+        spinner.stop()
+    assert lossy.lost >= 1 and result.status.code == Status.OK
+    assert runs == [7] and took < 10, (runs, took)  # one goal ran, and the answer came long before 30 s
+
+
+def test_a_goal_the_server_turns_down_is_rejected_at_once(ros_context):
+    """The first copy's rejection is the server's answer: no waiting for a status, no copy."""
+    from rclpy.action import ActionServer, GoalResponse
+    from ros_harness import NodeSpinner
+
+    from l3_common.caller import ServiceCaller
+    from l3_common.service import RemoteError
+    from l3_msgs.action import LearnMapping
+
+    asked = []
+
+    def turn_down(goal):
+        asked.append(goal.seed)
+        return GoalResponse.REJECT
+
+    node = rclpy.create_node("picky", namespace="/picky", context=ros_context)
+    ActionServer(node, LearnMapping, "learn", lambda handle: None, goal_callback=turn_down)
+    spinner = NodeSpinner(ros_context, [node])
+    caller = ServiceCaller("asker", context=ros_context, timeout_s=30)
+    try:
+        started = time.monotonic()
+        with pytest.raises(RemoteError, match="goal rejected"):
+            caller.send_goal(LearnMapping, "/picky/learn", LearnMapping.Goal(seed=3), resend_s=5.0)
+        took = time.monotonic() - started
+    finally:
+        caller.destroy()
+        spinner.stop()
+    assert asked == [3] and took < 5.0, (asked, took)
