@@ -85,3 +85,16 @@ def mc_learn_goal(seed: int = 0, **overrides):
         seed=seed,
         overrides_yaml=yaml.safe_dump(overrides) if overrides else "",
     )
+
+
+def stop_report(graph) -> str:
+    """What a graph's stop left to look at: each node that did not exit 0, its code and its
+    log's end (with the threads' stacks ``Graph.stop`` asked a stuck node for)."""
+    from pathlib import Path
+
+    lines = []
+    for proc, log in zip(graph.processes, graph.logs, strict=False):
+        if proc.returncode != 0:
+            text = Path(log.name).read_text(errors="replace") if Path(log.name).exists() else ""
+            lines.append(f"{log.name}: exit {proc.returncode}\n{text[-4000:]}")
+    return "\n".join(lines) or "every node exited 0"

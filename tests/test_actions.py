@@ -15,7 +15,7 @@ import pytest
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 
-from ros_harness import mc_learn_goal, wait_until  # noqa: E402
+from ros_harness import mc_learn_goal, stop_report, wait_until  # noqa: E402
 
 from l3_msgs.action import LearnMapping, RunJob  # noqa: E402
 from l3_msgs.msg import Status  # noqa: E402
@@ -71,7 +71,7 @@ def test_mapper_answers_while_learning_and_a_cancelled_goal_keeps_the_old_mappin
     finally:
         client.destroy()
         graph.stop()
-    assert [p.returncode for p in graph.processes] == [0] * 5
+    assert [p.returncode for p in graph.processes] == [0] * 5, stop_report(graph)
 
 
 def test_run_job_feedback_cancel_vanished_controller_and_no_episode_lost(ros_context, tmp_path):
@@ -142,4 +142,4 @@ def test_run_job_feedback_cancel_vanished_controller_and_no_episode_lost(ros_con
     finally:
         client.destroy()
         graph.stop()
-    assert [p.returncode for p in graph.processes] == [0] * 5
+    assert [p.returncode for p in graph.processes] == [0] * 5, stop_report(graph)

@@ -11,7 +11,7 @@ import pytest
 pytestmark = pytest.mark.ros
 rclpy = pytest.importorskip("rclpy")
 
-from ros_harness import mc_learn_goal, wait_until  # noqa: E402
+from ros_harness import mc_learn_goal, stop_report, wait_until  # noqa: E402
 
 from l3_msgs.action import LearnMapping, RunJob  # noqa: E402
 from l3_msgs.msg import Status  # noqa: E402
@@ -75,7 +75,7 @@ def test_executables_discover_each_other_and_answer(ros_context, tmp_path):
     finally:
         client.destroy()
         graph.stop()
-    assert [p.returncode for p in graph.processes] == [0] * 5  # clean SIGINT shutdown
+    assert [p.returncode for p in graph.processes] == [0] * 5, stop_report(graph)  # clean SIGINT shutdown
     owned = {p.pid for p in graph.processes}
     locks = [line for line in Path("/proc/locks").read_text().splitlines() if any(f" {pid} " in line for pid in owned)]
     assert locks == [] and SHM.is_dir()
@@ -145,6 +145,42 @@ def test_a_burst_of_sigint_during_shutdown_ends_a_node_cleanly(tmp_path):
                 time.sleep(0.005)
             assert node.wait(timeout=20) == 0, log.read_text()
         assert "Traceback" not in log.read_text() and "KeyboardInterrupt" not in log.read_text()
+
+
+def test_a_node_that_does_not_stop_is_asked_for_its_stacks_then_killed(tmp_path):
+    """SIGUSR1 makes a running node print every thread's stack to its log and go on serving;
+    ``Graph.stop`` asks a node still running after its timeout for that, names it and kills it."""
+    import signal
+    import subprocess
+    import sys
+
+    from l3_bringup.experiments.graph import Graph, _executable
+
+    log = tmp_path / "casebase.log"
+    with log.open("w") as out:
+        node = subprocess.Popen([_executable("l3_casebase", "casebase_node"), "--ros-args", "-r", "__ns:=/stacks"],
+                                stdout=out, stderr=subprocess.STDOUT)  # fmt: skip
+    try:
+        wait_until(lambda: "case bases in" in log.read_text(), 30, message="the node started")
+        node.send_signal(signal.SIGUSR1)
+        wait_until(lambda: "most recent call first" in log.read_text(), 10, message="the stacks")
+        assert node.poll() is None and "spin" in log.read_text()  # the main thread's stack: the executor's spin
+    finally:
+        node.send_signal(signal.SIGINT)
+        assert node.wait(timeout=20) == 0, log.read_text()
+
+    stubborn = tmp_path / "stubborn.log"  # a process that ignores SIGINT, dumping its stack on SIGUSR1
+    code = ("import faulthandler, signal, time; signal.signal(signal.SIGINT, signal.SIG_IGN); "
+            "faulthandler.register(signal.SIGUSR1, all_threads=True); print('up', flush=True); "
+            "time.sleep(120)")  # fmt: skip
+    out = stubborn.open("w")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=out, stderr=subprocess.STDOUT, start_new_session=True)
+    wait_until(lambda: "up" in stubborn.read_text(), 10, message="the stubborn process")
+    graph = Graph("stacks", [proc], [out])
+    started = time.monotonic()
+    graph.stop(timeout_s=1.0)
+    assert graph.stuck == ["source"] and proc.returncode == -signal.SIGKILL
+    assert "most recent call first" in stubborn.read_text() and time.monotonic() - started < 10
 
 
 def test_sigterm_to_a_demo_closes_its_bags_and_says_so(tmp_path):

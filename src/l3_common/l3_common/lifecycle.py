@@ -4,13 +4,16 @@ Stopping is clean however it comes: the first SIGINT/SIGTERM ends the spin, and 
 ones (``ros2 launch`` + Ctrl-C and ``timeout -s INT`` signal the whole process group, often
 more than once) are ignored while the node is destroyed, so it exits with code 0 and no
 traceback. A node started by ``l3`` (``l3_bringup.experiments.graph``) is told its parent's pid in
-``L3_PARENT_PID`` and asks Linux for a SIGTERM when that parent dies, however it dies.
+``L3_PARENT_PID`` and asks Linux for a SIGTERM when that parent dies, however it dies. SIGUSR1
+prints the stack of each of the node's threads to its stderr (``faulthandler``): a node that
+does not stop is asked for that before it is killed.
 """
 
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import faulthandler
 import os
 import signal
 import sys
@@ -39,6 +42,7 @@ def spin_until_shutdown(node, executor) -> None:
 
 
 PARENT_PID_ENV = "L3_PARENT_PID"
+STACKS_SIGNAL = signal.SIGUSR1  # every node prints all its threads' stacks to stderr on it
 _PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
@@ -95,6 +99,7 @@ def spin_node(node_class, args=None, *, threads: int = 1) -> None:
     from rclpy.executors import MultiThreadedExecutor, SingleThreadedExecutor
 
     die_with_parent()
+    faulthandler.register(STACKS_SIGNAL, all_threads=True)  # a node that will not stop says where it is
     rclpy.init(args=args)
     node = executor = None
     try:

@@ -10,10 +10,12 @@ living process owns are removed.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import signal
 import subprocess
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -25,7 +27,7 @@ from l3_agent.core.job import LearningJob, job_to_dict
 from l3_agent.core.runner import LearningCurves
 from l3_casebase.core import CaseBase
 from l3_common.caller import ServiceCaller
-from l3_common.lifecycle import PARENT_PID_ENV
+from l3_common.lifecycle import PARENT_PID_ENV, STACKS_SIGNAL
 from l3_common.shm import clean_stale_shm
 from l3_msgs.action import LearnMapping, LearnStateMapping, RunJob
 from l3_msgs.srv import DescribeCaseBase, ListCases, ResetDomain
@@ -53,16 +55,28 @@ class Graph:
     namespace: str
     processes: list[subprocess.Popen] = field(default_factory=list)
     logs: list = field(default_factory=list)
+    stuck: list[str] = field(default_factory=list)  # nodes killed after SIGINT did not stop them
 
     def stop(self, timeout_s: float = 10.0) -> None:
+        """SIGINT every node, wait up to ``timeout_s`` for all; a node still running then is
+        asked for its threads' stacks (``STACKS_SIGNAL``, into its log), named in ``stuck``
+        and on stderr, and killed."""
         for proc in self.processes:
             if proc.poll() is None:
                 proc.send_signal(signal.SIGINT)
         deadline = time.monotonic() + timeout_s
-        for proc in self.processes:
+        for index, proc in enumerate(self.processes):  # (launch_graph starts NODES in order, a log each)
             try:
                 proc.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
+                with contextlib.suppress(ProcessLookupError):
+                    proc.send_signal(STACKS_SIGNAL)
+                    time.sleep(1.0)
+                sub = NODES[index][2] if index < len(NODES) else f"pid {proc.pid}"
+                self.stuck.append(sub)
+                log = self.logs[index].name if index < len(self.logs) else "its log"
+                print(f"l3: node {sub} (pid {proc.pid}) had not stopped {timeout_s:g} s after SIGINT; "
+                      f"killed, its threads' stacks are in {log}", file=sys.stderr, flush=True)  # fmt: skip
                 os.killpg(proc.pid, signal.SIGKILL)
                 proc.wait()
         for log in self.logs:
