@@ -25,7 +25,6 @@ not depend on where a point ran.
 from __future__ import annotations
 
 import copy
-import functools
 import itertools
 import json
 import multiprocessing as mp
@@ -169,8 +168,7 @@ def _run_on_cluster(points: list[SweepPoint], out_dir: Path, cluster, resume: bo
 def _cluster_point(point: SweepPoint, out_dir: Path, cluster, resume: bool) -> dict:
     """One point as ``l3 run --ray`` runs it, in ``<out_dir>/<point>`` (resumed when it has
     its settings there already)."""
-    from l3_bringup.experiments.cluster import run_on_ray
-    from l3_bringup.experiments.stages import compile_kernels
+    from l3_bringup.experiments.stages import run_experiment
     from l3_bringup.reports.run_folder import start_run_dir, write_run
 
     exp = Experiment(point.settings)
@@ -181,8 +179,7 @@ def _cluster_point(point: SweepPoint, out_dir: Path, cluster, resume: bool) -> d
     else:
         run_dir.mkdir(parents=True, exist_ok=False)
         (run_dir / "config.yaml").write_text(yaml.safe_dump(exp.settings, sort_keys=False, allow_unicode=True))
-    outputs = run_on_ray(exp, cluster, run_dir, progress=False, resume=again,
-                         compile_here=functools.partial(compile_kernels, exp))  # fmt: skip
+    outputs, _ = run_experiment(exp, run_dir, progress=False, ray=cluster, resume=again)
     write_run(exp, outputs, run_dir, backend="ray")
     return _point_result(point, run_dir)
 
