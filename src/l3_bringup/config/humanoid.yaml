@@ -98,6 +98,10 @@ algorithms:
   L3-Q [torso pitch]: {max_trials: 10, heuristic: {type: cases, projections: [[3, 1, 4, 4]]}}
   # the pairing and the joints that take cases learned by regression scoring (docs/state-mapping.md)
   L3-Q [auto]: {max_trials: 10, heuristic: {type: cases, projections: auto, action_projection: auto}}
+  # the L3 family's case-seeded values (docs/transfer.md): the same cases seed Q, no H in the
+  # choice; with the paper's pairing and with the torso pitch's
+  L3-Q [values]: {max_trials: 10, heuristic: {type: cases, use: values}}
+  L3-Q [values, torso pitch]: {max_trials: 10, heuristic: {type: cases, use: values, projections: [[3, 1, 4, 4]]}}
 
 baseline: Q-learning
 metrics:
