@@ -34,6 +34,8 @@ MODULE_KEYS = {
     "mcap": "python3-mcap-pip",
     "rclpy": "rclpy",
     "rcl_interfaces": "rcl_interfaces",
+    "action_msgs": "action_msgs",
+    "unique_identifier_msgs": "unique_identifier_msgs",
     "ament_index_python": "ament_index_python",
     "std_msgs": "std_msgs",
     "sensor_msgs": "sensor_msgs",
