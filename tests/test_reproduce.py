@@ -96,7 +96,8 @@ def test_humanoid_reproduction_writes_its_folder(what, tmp_path, monkeypatch, ca
     if what == "fig8":
         # the paper's three learners, then each named variant beside them
         assert metrics["run"]["algorithms"] == ["Q-learning", "HAQL", "L3-Q", "HAQL [hip joint]", "L3-Q [torso pitch]",
-                                                "L3-Q [auto]", "L3-Q [values]", "L3-Q [values, torso pitch]"]  # fmt: skip
+                                                "L3-Q [auto]", "L3-Q [values]",
+                                                "L3-Q [values, torso pitch]"]  # fmt: skip
         assert metrics["state_mapping"]["target_transitions"] > 0
         assert all(metrics[k]["curve"] == "goals" for k in metrics["run"]["algorithms"])
         assert set(metrics["mapping"]) == {"hip+", "hip-", "knee+", "knee-", "ankle+", "ankle-", "none"}
