@@ -130,11 +130,11 @@ algorithms:
     heuristic:
       type: none
   L3-SARSA(λ):
-    heuristic: &id001
+    heuristic: &id003
       type: cases
-    schedule:
+    schedule: &id001
       preset: paper
-    case_base:
+    case_base: &id002
       construction: argmax
   TiMRLA:
     heuristic:
@@ -144,94 +144,263 @@ algorithms:
     heuristic:
       type: none
     transfer: master
+  L3-SARSA(λ) [auto]:
+    heuristic:
+      type: cases
+      projections: auto
+      action_projection: auto
+    schedule: *id001
+    case_base: *id002
   L3-SARSA(λ)[xi_decay,argmax]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: xi_decay
     case_base:
       construction: argmax
   L3-SARSA(λ)[xi_decay,non_worst]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: xi_decay
     case_base:
       construction: non_worst
   L3-SARSA(λ)[xi_decay,argmin]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: xi_decay
     case_base:
       construction: argmin
   L3-SARSA(λ)[eta_decay,argmax]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: eta_decay
     case_base:
       construction: argmax
   L3-SARSA(λ)[eta_decay,non_worst]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: eta_decay
     case_base:
       construction: non_worst
   L3-SARSA(λ)[eta_decay,argmin]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: eta_decay
     case_base:
       construction: argmin
   L3-SARSA(λ)[cutoff,argmax]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: cutoff
     case_base:
       construction: argmax
   L3-SARSA(λ)[cutoff,non_worst]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: cutoff
     case_base:
       construction: non_worst
   L3-SARSA(λ)[cutoff,argmin]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: cutoff
     case_base:
       construction: argmin
   L3-SARSA(λ)[adaptive,argmax]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: adaptive
     case_base:
       construction: argmax
   L3-SARSA(λ)[adaptive,non_worst]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: adaptive
     case_base:
       construction: non_worst
   L3-SARSA(λ)[adaptive,argmin]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: adaptive
     case_base:
       construction: argmin
   L3-SARSA(λ)[reuse,argmax]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: reuse
     case_base:
       construction: argmax
   L3-SARSA(λ)[reuse,non_worst]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: reuse
     case_base:
       construction: non_worst
   L3-SARSA(λ)[reuse,argmin]:
-    heuristic: *id001
+    heuristic: *id003
     schedule:
       preset: reuse
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[both,xi_decay,argmax]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: xi_decay
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[both,xi_decay,non_worst]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: xi_decay
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[both,xi_decay,argmin]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: xi_decay
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[both,eta_decay,argmax]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: eta_decay
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[both,eta_decay,non_worst]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: eta_decay
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[both,eta_decay,argmin]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: eta_decay
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[both,cutoff,argmax]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: cutoff
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[both,cutoff,non_worst]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: cutoff
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[both,cutoff,argmin]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: cutoff
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[both,adaptive,argmax]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: adaptive
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[both,adaptive,non_worst]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: adaptive
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[both,adaptive,argmin]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: adaptive
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[both,reuse,argmax]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: reuse
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[both,reuse,non_worst]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: reuse
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[both,reuse,argmin]:
+    heuristic:
+      type: cases
+      use: both
+    schedule:
+      preset: reuse
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[values,argmax]:
+    heuristic:
+      type: cases
+      use: values
+      value_reach: nearest
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[values,argmax,scope]:
+    heuristic:
+      type: cases
+      use: values
+      value_reach: scope
+    case_base:
+      construction: argmax
+  L3-SARSA(λ)[values,non_worst]:
+    heuristic:
+      type: cases
+      use: values
+      value_reach: nearest
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[values,non_worst,scope]:
+    heuristic:
+      type: cases
+      use: values
+      value_reach: scope
+    case_base:
+      construction: non_worst
+  L3-SARSA(λ)[values,argmin]:
+    heuristic:
+      type: cases
+      use: values
+      value_reach: nearest
+    case_base:
+      construction: argmin
+  L3-SARSA(λ)[values,argmin,scope]:
+    heuristic:
+      type: cases
+      use: values
+      value_reach: scope
     case_base:
       construction: argmin
 baseline: SARSA(λ)
