@@ -157,8 +157,9 @@ class GraphRig:
 
     def _answered(self, srv, sub: str, request, timeout_s: float = 60.0) -> None:
         self.client.wait_for_graph(timeout_s=timeout_s)
-        # (a request sent before the new server matched is lost: the call sends it again)
-        self.client.caller.call(srv, f"/{self.ns}/{sub}", request, check=False, timeout_s=timeout_s, resend_s=0.5)
+        # (a request sent before the new server matched is lost: a read is sent again; the probes
+        # here are refused or idempotent, so answered twice with no harm)
+        self.client.caller.read(srv, f"/{self.ns}/{sub}", request, check=False, timeout_s=timeout_s)
 
 
 def machine(rig: GraphRig):

@@ -73,7 +73,7 @@ from l3_agent.core.job import LearningJob, case_base_names, execute
 from l3_agent.core.live_curve import LiveCurve
 from l3_common.caller import ServiceCaller, graph_namespace
 from l3_common.case_usage import usage_message
-from l3_common.clients import READ_RESEND_S, CaseRetriever, ResilientCases, SimClient
+from l3_common.clients import CaseRetriever, ResilientCases, SimClient
 from l3_common.lifecycle import spin_node
 from l3_common.parameters import Spec, declare, namespace_name
 from l3_common.service import cancellable_action_server, declare_service_introspection, failure_status
@@ -334,8 +334,8 @@ class AgentNode(Node):
 
         def fetch_mapping() -> np.ndarray:
             request = GetMappingTable.Request()
-            table = caller.call(GetMappingTable, self._peer("mapper", "get_table"), request,
-                                timeout_s=p("retrieval_timeout_s").value, resend_s=READ_RESEND_S)  # fmt: skip
+            table = caller.read(GetMappingTable, self._peer("mapper", "get_table"), request,
+                                timeout_s=p("retrieval_timeout_s").value)  # fmt: skip
             return np.asarray(table.mapping.target_to_source)
 
         def on_change(peer: str, up: bool, reason: str) -> None:

@@ -17,6 +17,10 @@ from rclpy.node import Node
 from l3_common.service import PeerUnavailable, RemoteError
 from l3_msgs.msg import Status
 
+READ_RESEND_S = 0.5
+"""A read (a case query, the mapper's table) unanswered this long is sent again, then after
+twice as long, ... (``ServiceCaller.send``'s ``resend_s``): a query answers in milliseconds, so
+a silence this long is a request that reached no live server."""
 GOAL_RESEND_S = 0.5  # (s) the first wait for a goal's answer before it is sent again (send_goal)
 
 
@@ -193,6 +197,11 @@ class ServiceCaller:
              resend_s: float | None = None):  # fmt: skip
         """Call and return the response; raise PeerUnavailable / RemoteError on failure."""
         return self.send(srv_type, name, request, timeout_s=timeout_s, check=check, resend_s=resend_s).result()
+
+    def read(self, srv_type, name: str, request, *, timeout_s: float | None = None, check: bool = True):
+        """``call`` for a read (answered twice with no harm): sent again while unanswered, after
+        ``READ_RESEND_S``, twice that, ..."""
+        return self.call(srv_type, name, request, timeout_s=timeout_s, check=check, resend_s=READ_RESEND_S)
 
     def _action_client(self, action_type, name: str):
         """The client of action ``name``, and beside it a subscription to the server's goal

@@ -23,11 +23,6 @@ from l3_common.retrieval import RetrievalArrays
 from l3_common.service import PeerUnavailable, RemoteError
 from l3_msgs.srv import QueryCases, ReleaseDomain, ResetDomain, StepDomain
 
-READ_RESEND_S = 0.5
-"""A read (a case query, the mapper's table) unanswered this long is sent again, then after
-twice as long, ... (``ServiceCaller.send``'s ``resend_s``): a query answers in milliseconds, so
-a silence this long is a request that reached no live server."""
-
 
 @dataclass(frozen=True)
 class _Reset:
@@ -171,7 +166,7 @@ class CaseRetriever:
         if projections is not None:
             request.projection = [int(v) for v in projections.ravel()]
             request.projection_width = int(projections.shape[1])
-        r = self.caller.call(QueryCases, self.service, request, timeout_s=timeout_s, resend_s=READ_RESEND_S)
+        r = self.caller.read(QueryCases, self.service, request, timeout_s=timeout_s)
         index = np.asarray(r.case_index, dtype=np.int64)
         return RemoteRetrieval(
             index >= 0,

@@ -133,7 +133,6 @@ def _recorder(namespace: str, run_dir, metadata, *, with_service_events: bool):
 
 
 def _one_call_each(client, settings: dict) -> None:
-    from l3_common.clients import READ_RESEND_S
     from l3_msgs.action import RunJob
     from l3_msgs.srv import DescribeCaseBase, GetMappingTable, ReleaseDomain, ResetDomain
 
@@ -142,15 +141,10 @@ def _one_call_each(client, settings: dict) -> None:
         reset = client.caller.call(ResetDomain, client.service(side, "reset"), request)
         client.caller.call(ReleaseDomain, client.service(side, "release"), ReleaseDomain.Request())
         print(f"  {side} sim answers reset: {reset.domain} state {list(reset.state_names)}")
-    described = client.caller.call(DescribeCaseBase, client.service("casebase", "describe"), DescribeCaseBase.Request(),
-                                   resend_s=READ_RESEND_S)  # fmt: skip
+    described = client.caller.read(DescribeCaseBase, client.service("casebase", "describe"), DescribeCaseBase.Request())
     print(f"  casebase answers describe: {len(described.case_bases)} case bases stored")
-    table = client.caller.call(
-        GetMappingTable,
-        client.service("mapper", "get_table"),
-        GetMappingTable.Request(),
-        check=False,
-        resend_s=READ_RESEND_S,
+    table = client.caller.read(
+        GetMappingTable, client.service("mapper", "get_table"), GetMappingTable.Request(), check=False
     )
     print(f"  mapper answers get_table: status {table.status.code} ({table.status.message or 'ok'})")
     client.caller.wait_for_action(RunJob, client.service("agent", "run_job"))

@@ -21,15 +21,8 @@ import yaml
 
 from l3_bringup.experiments.errors import UsageError
 from l3_bringup.experiments.settings import Experiment
-from l3_common.clients import READ_RESEND_S
 
 STAGES = ("source", "mapping", "target")
-
-
-def _read(caller, srv_type, name: str, request):
-    """Every call here is a read: asked again while unanswered (``READ_RESEND_S``), since a new
-    client's first answer can be lost (``ServiceCaller.send``)."""
-    return caller.call(srv_type, name, request, resend_s=READ_RESEND_S)
 
 
 def _caller():
@@ -112,7 +105,7 @@ def casebase(action: str, *, ns: str, name: str = "", limit: int = 20, states: l
     base = _base(ns, "casebase")
     caller = _caller()
     try:
-        described = _read(caller, DescribeCaseBase, f"{base}/describe", DescribeCaseBase.Request(name=name)).case_bases
+        described = caller.read(DescribeCaseBase, f"{base}/describe", DescribeCaseBase.Request(name=name)).case_bases
         if action == "describe":
             if not described:
                 print(f"no case bases stored in {base}")
@@ -121,7 +114,7 @@ def casebase(action: str, *, ns: str, name: str = "", limit: int = 20, states: l
                       f"state {list(cb.state_names)}, actions {list(cb.action_names)}")  # fmt: skip
             return 0
         if action == "list":
-            r = _read(caller, ListCases, f"{base}/list", ListCases.Request(name=name, limit=limit))
+            r = caller.read(ListCases, f"{base}/list", ListCases.Request(name=name, limit=limit))
             print(f"{r.total} cases" + (f" (the first {len(r.cases)})" if len(r.cases) < r.total else ""))
             for c in r.cases:
                 problem = ", ".join(f"{v:.6g}" for v in c.problem)
@@ -142,7 +135,7 @@ def casebase(action: str, *, ns: str, name: str = "", limit: int = 20, states: l
             rows = [[int(v) for v in p.split(",")] for p in projections]
             request.projection = [v for row in rows for v in row]
             request.projection_width = len(rows[0])
-        r = _read(caller, QueryCases, f"{base}/query", request)
+        r = caller.read(QueryCases, f"{base}/query", request)
         # the action names of the case base asked (by name, or the only one stored)
         names = list(described[0].action_names) if len(described) == 1 else None
         for k, index in enumerate(r.case_index):
@@ -166,14 +159,14 @@ def mapper(action: str, *, ns: str, target_action: str = "") -> int:
     caller = _caller()
     try:
         if action == "table":
-            m = _read(caller, GetMappingTable, f"{base}/get_table", GetMappingTable.Request()).mapping
+            m = caller.read(GetMappingTable, f"{base}/get_table", GetMappingTable.Request()).mapping
             print(f"mapping {m.target_domain} -> {m.source_domain} ({m.iterations} iterations):")
             for t, s in zip(m.target_actions, m.target_to_source, strict=True):
                 print(f"  {t} -> {m.source_actions[s]}")
             return 0
         if not target_action:
             raise UsageError("map needs a target action name, e.g. `l3 mapper map north`")
-        r = _read(caller, MapAction, f"{base}/map", MapAction.Request(target_action=target_action))
+        r = caller.read(MapAction, f"{base}/map", MapAction.Request(target_action=target_action))
         print(f"{target_action} -> {r.source_action}")
         return 0
     finally:

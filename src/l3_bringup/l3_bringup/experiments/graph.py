@@ -27,7 +27,6 @@ from l3_agent.core.job import LearningJob, job_to_dict
 from l3_agent.core.runner import LearningCurves
 from l3_casebase.core import CaseBase
 from l3_common.caller import ServiceCaller
-from l3_common.clients import READ_RESEND_S
 from l3_common.lifecycle import PARENT_PID_ENV, STACKS_SIGNAL
 from l3_common.shm import clean_stale_shm
 from l3_msgs.action import LearnMapping, LearnStateMapping, RunJob
@@ -245,13 +244,11 @@ class GraphClient:
     def describe(self, name: str):
         """The case-base node's ``CaseBaseInfo`` of case base ``name``."""
         request = DescribeCaseBase.Request(name=name)
-        return self.caller.call(DescribeCaseBase, self.service("casebase", "describe"), request,
-                                resend_s=READ_RESEND_S).case_bases[0]  # fmt: skip
+        return self.caller.read(DescribeCaseBase, self.service("casebase", "describe"), request).case_bases[0]
 
     def case_base(self, name: str) -> CaseBase:
         info = self.describe(name)
-        listed = self.caller.call(ListCases, self.service("casebase", "list"), ListCases.Request(name=name),
-                                  resend_s=READ_RESEND_S)  # fmt: skip
+        listed = self.caller.read(ListCases, self.service("casebase", "list"), ListCases.Request(name=name))
         return CaseBase(
             name,
             info.source_domain,
@@ -270,8 +267,7 @@ class GraphClient:
         from l3_msgs.srv import GetCaseUsage
 
         request = GetCaseUsage.Request(name=name, label=label)
-        answer = self.caller.call(GetCaseUsage, self.service("casebase", "usage"), request, resend_s=READ_RESEND_S)
-        return list(answer.usage)
+        return list(self.caller.read(GetCaseUsage, self.service("casebase", "usage"), request).usage)
 
     def destroy(self) -> None:
         self.caller.destroy()
